@@ -1,0 +1,30 @@
+"""DecoMARL: `pip install -e .` makes `import decomarl` work from anywhere (the package is src/)."""
+from setuptools import setup
+
+PACKAGES = ["decomarl"] + [f"decomarl.{p}" for p in (
+    "envs", "modules", "modules.agents", "modules.mixers", "modules.critics", "learners",
+    "controllers", "runners", "components", "utils")]
+
+setup(
+    name="decomarl",
+    version="0.1.0",
+    description="Cooperative MARL for tasks whose large action is split among agents",
+    packages=PACKAGES,
+    package_dir={"decomarl": "src"},
+    package_data={"decomarl": ["config/*.yaml", "config/algs/*.yaml", "config/envs/*.yaml"]},
+    python_requires=">=3.10",
+    install_requires=[
+        "torch==2.13.0",
+        "setuptools<82",
+        "numpy",
+        "pettingzoo[butterfly]>=1.24",
+        "gymnasium>=1.0",
+        "gymnasium-robotics>=1.3",
+        "mujoco>=3.0",
+        "sacred>=0.8.4",
+        "pyyaml",
+        "tensorboard",
+        "tqdm",
+    ],
+    extras_require={"test": ["pytest"], "plot": ["matplotlib", "imageio"]},
+)

@@ -1,0 +1,2 @@
+"""Replay buffers and action selection; importing registers the buffers."""
+from . import episode_buffer  # noqa: F401

@@ -1,0 +1,110 @@
+"""Preallocated replay of whole episodes for recurrent value-based methods.
+
+Index t holds (o_t, s_t, u_t, r_t, terminated_t); obs/state/avail have one extra slot T for
+the observation after the last step, so a time-limit cut can still bootstrap from it.
+``filled[t]`` marks real steps; ``terminated[t]`` only a true terminal state (never truncation).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+
+from ..envs.base import EnvInfo
+from ..registry import buffers
+
+
+@dataclass
+class EpisodeBatch:
+    obs: torch.Tensor  # (B, T+1, N, O)
+    state: torch.Tensor  # (B, T+1, S)
+    avail_actions: torch.Tensor  # (B, T+1, N, A)
+    actions: torch.Tensor  # (B, T, N) long
+    reward: torch.Tensor  # (B, T)
+    terminated: torch.Tensor  # (B, T) 1 only at a true terminal step
+    truncated: torch.Tensor  # (B, T) 1 only at a time-limit cut
+    filled: torch.Tensor  # (B, T) 1 for real steps
+
+    @property
+    def max_t(self) -> int:
+        return self.reward.shape[1]
+
+
+class EpisodeRecorder:
+    """Numpy arrays for one episode being collected, reused between episodes."""
+
+    def __init__(self, info: EnvInfo) -> None:
+        T, N = info.episode_limit, info.n_agents
+        self.obs = np.zeros((T + 1, N, info.obs_shape), np.float32)
+        self.state = np.zeros((T + 1, info.state_shape), np.float32)
+        self.avail = np.ones((T + 1, N, info.n_actions), np.float32)
+        self.actions = np.zeros((T, N), np.int64)
+        self.reward = np.zeros(T, np.float32)
+        self.terminated = np.zeros(T, np.float32)
+        self.truncated = np.zeros(T, np.float32)
+        self.length = 0
+
+    def start(self, obs: np.ndarray, state: np.ndarray, avail: np.ndarray) -> None:
+        self.length = 0
+        self.terminated[:] = 0
+        self.truncated[:] = 0
+        self.obs[0], self.state[0], self.avail[0] = obs, state, avail
+
+    def add(self, actions: np.ndarray, reward: float, terminated: bool, truncated: bool,
+            next_obs: np.ndarray, next_state: np.ndarray, next_avail: np.ndarray) -> None:
+        t = self.length
+        self.actions[t], self.reward[t] = actions, reward
+        self.terminated[t], self.truncated[t] = float(terminated), float(truncated)
+        self.obs[t + 1], self.state[t + 1], self.avail[t + 1] = next_obs, next_state, next_avail
+        self.length = t + 1
+
+
+@buffers.register("episode")
+class EpisodeBuffer:
+    """Ring buffer of ``capacity`` episodes, sampled uniformly."""
+
+    def __init__(self, info: EnvInfo, capacity: int, seed: int = 0) -> None:
+        T, N = info.episode_limit, info.n_agents
+        self.capacity = capacity
+        self.obs = torch.zeros(capacity, T + 1, N, info.obs_shape)
+        self.state = torch.zeros(capacity, T + 1, info.state_shape)
+        self.avail_actions = torch.ones(capacity, T + 1, N, info.n_actions)
+        self.actions = torch.zeros(capacity, T, N, dtype=torch.long)
+        self.reward = torch.zeros(capacity, T)
+        self.terminated = torch.zeros(capacity, T)
+        self.truncated = torch.zeros(capacity, T)
+        self.filled = torch.zeros(capacity, T)
+        self.lengths = torch.zeros(capacity, dtype=torch.long)
+        self.index, self.size = 0, 0
+        self.generator = torch.Generator().manual_seed(seed)
+
+    def insert(self, ep: EpisodeRecorder) -> None:
+        i, L = self.index, ep.length
+        self.obs[i] = torch.from_numpy(ep.obs)
+        self.state[i] = torch.from_numpy(ep.state)
+        self.avail_actions[i] = torch.from_numpy(ep.avail)
+        self.actions[i] = torch.from_numpy(ep.actions)
+        self.reward[i] = torch.from_numpy(ep.reward)
+        self.terminated[i] = torch.from_numpy(ep.terminated)
+        self.truncated[i] = torch.from_numpy(ep.truncated)
+        self.filled[i] = 0
+        self.filled[i, :L] = 1
+        self.lengths[i] = L
+        self.index = (i + 1) % self.capacity
+        self.size = min(self.size + 1, self.capacity)
+
+    def can_sample(self, batch_size: int) -> bool:
+        return self.size >= batch_size
+
+    def sample(self, batch_size: int) -> EpisodeBatch:
+        idx = torch.randperm(self.size, generator=self.generator)[:batch_size]  # without replacement
+        T = int(self.lengths[idx].max())  # cut to the longest sampled episode
+        return EpisodeBatch(
+            obs=self.obs[idx, :T + 1], state=self.state[idx, :T + 1],
+            avail_actions=self.avail_actions[idx, :T + 1], actions=self.actions[idx, :T],
+            reward=self.reward[idx, :T], terminated=self.terminated[idx, :T],
+            truncated=self.truncated[idx, :T], filled=self.filled[idx, :T])
+
+    def state_dict(self) -> dict:
+        return {"index": self.index, "size": self.size}

@@ -1,0 +1,2 @@
+"""Controllers; importing this package registers them."""
+from . import discrete  # noqa: F401

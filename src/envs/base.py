@@ -1,0 +1,87 @@
+"""The adapter interface every environment exposes (EPyMARL's MultiAgentEnv shape)."""
+from __future__ import annotations
+
+import inspect
+from dataclasses import dataclass
+from typing import Any, Mapping, Sequence
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class EnvInfo:
+    """Facts about an environment, derived once and never rewritten."""
+
+    n_agents: int
+    obs_shape: int
+    state_shape: int
+    episode_limit: int
+    action_type: str  # "discrete" or "continuous"
+    n_actions: int  # discrete: choices per agent; continuous: action dims per agent
+    action_low: tuple[float, ...] = ()  # continuous only: per-dimension bounds (same for every agent)
+    action_high: tuple[float, ...] = ()
+
+    @property
+    def discrete(self) -> bool:
+        return self.action_type == "discrete"
+
+
+class MultiAgentEnv:
+    """Cooperative multi-agent env with a shared reward.
+
+    ``step`` returns ``(reward, terminated, truncated, info)``: ``terminated`` is a true
+    terminal state, ``truncated`` a time-limit cut; the two are never merged.
+    Observations are ``(n_agents, obs_shape)`` float32 arrays, the state ``(state_shape,)``.
+    """
+
+    #: "discrete", "continuous", or "either" when an env_args key chooses
+    action_types: tuple[str, ...] = ("discrete",)
+
+    @classmethod
+    def action_type_for(cls, env_args: Mapping[str, Any]) -> str:
+        """The action type these ``env_args`` give, known before the env is built."""
+        return cls.action_types[0]
+
+    @classmethod
+    def from_args(cls, env_args: Mapping[str, Any]) -> "MultiAgentEnv":
+        """Build from the config's ``env_args``; an unknown key is a one-line error."""
+        params = [p for p in inspect.signature(cls.__init__).parameters if p != "self"]
+        check_env_args(cls.__name__, env_args, params)
+        return cls(**env_args)
+
+    def reset(self, seed: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+        raise NotImplementedError
+
+    def step(self, actions: Sequence | np.ndarray) -> tuple[float, bool, bool, dict]:
+        raise NotImplementedError
+
+    def get_obs(self) -> np.ndarray:
+        raise NotImplementedError
+
+    def get_state(self) -> np.ndarray:
+        raise NotImplementedError
+
+    def get_avail_actions(self) -> np.ndarray:
+        """(n_agents, n_actions) 0/1 array; all ones for continuous envs."""
+        info = self.get_env_info()
+        return np.ones((info.n_agents, info.n_actions), dtype=np.float32)
+
+    def get_env_info(self) -> EnvInfo:
+        raise NotImplementedError
+
+    def render(self) -> np.ndarray:
+        """An RGB frame (H, W, 3) uint8."""
+        raise NotImplementedError
+
+    def close(self) -> None:
+        pass
+
+    def get_stats(self) -> dict[str, float]:
+        return {}
+
+
+def check_env_args(name: str, given: Mapping[str, Any], allowed: Sequence[str]) -> None:
+    """Raise a one-line error for an env_args key the adapter does not know."""
+    unknown = sorted(set(given) - set(allowed))
+    if unknown:
+        raise ValueError(f"env_args.{unknown[0]}: unknown key for env '{name}'; known: {', '.join(sorted(allowed))}")

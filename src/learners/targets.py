@@ -1,0 +1,55 @@
+"""Shared pieces of every learner: TD targets, masked losses and target-network updates."""
+from __future__ import annotations
+
+from typing import Iterable
+
+import torch
+import torch.nn as nn
+
+
+def td_target(reward: torch.Tensor, terminated: torch.Tensor, next_value: torch.Tensor, gamma: float) -> torch.Tensor:
+    """y = r + γ (1 − terminated) · V(s'): a time-limit cut (truncated) still bootstraps."""
+    return reward + gamma * (1.0 - terminated) * next_value
+
+
+def masked_mse(pred: torch.Tensor, target: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
+    """Mean squared error over the entries where ``mask`` is 1."""
+    err = (pred - target) * mask
+    return err.pow(2).sum() / mask.sum().clamp(min=1.0)
+
+
+@torch.no_grad()
+def soft_update(target: nn.Module, online: nn.Module, tau: float) -> None:
+    """target ← (1 − τ)·target + τ·online, fused over all parameters."""
+    t_params = list(target.parameters())
+    torch._foreach_lerp_(t_params, list(online.parameters()), tau)
+
+
+@torch.no_grad()
+def hard_update(target: nn.Module, online: nn.Module) -> None:
+    target.load_state_dict(online.state_dict())
+
+
+class TargetUpdater:
+    """Hard copies every ``interval`` updates (``mode: hard``) or polyak τ each update (``soft``)."""
+
+    def __init__(self, mode: str, interval: int, tau: float) -> None:
+        if mode not in ("hard", "soft"):
+            raise ValueError(f"target_update_mode: must be 'hard' or 'soft', got {mode!r}")
+        self.mode, self.interval, self.tau = mode, interval, tau
+
+    def __call__(self, n_updates: int, pairs: Iterable[tuple[nn.Module, nn.Module]]) -> None:
+        for target, online in pairs:
+            if self.mode == "soft":
+                soft_update(target, online, self.tau)
+            elif n_updates % self.interval == 0:
+                hard_update(target, online)
+
+
+def grad_step(optimiser: torch.optim.Optimizer, params: list[torch.Tensor], loss: torch.Tensor, clip: float) -> float:
+    """Backward, clip the gradient norm, step; returns the pre-clip norm."""
+    optimiser.zero_grad(set_to_none=True)
+    loss.backward()
+    norm = torch.nn.utils.clip_grad_norm_(params, clip)
+    optimiser.step()
+    return float(norm)

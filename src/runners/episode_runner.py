@@ -1,0 +1,82 @@
+"""Runs one episode at a time on one env (recurrent methods), and the greedy test episodes."""
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import torch
+
+from ..components.episode_buffer import EpisodeRecorder
+from ..envs.base import EnvInfo, MultiAgentEnv
+from ..registry import envs, runners
+
+
+def make_env(cfg: Any) -> MultiAgentEnv:
+    return envs.get(cfg.env).from_args(dict(cfg.env_args))
+
+
+def test_seeds(cfg: Any) -> list[int]:
+    """The fixed seeds of the test episodes, the same at every test of every run."""
+    return [int(cfg.test_seed) + i for i in range(int(cfg.test_nepisode))]
+
+
+def summarise_tests(returns: list[float], lengths: list[int]) -> dict[str, float]:
+    return {"test_return_mean": float(np.mean(returns)), "test_return_std": float(np.std(returns)),
+            "test_ep_length_mean": float(np.mean(lengths)), "test_ep_length_std": float(np.std(lengths))}
+
+
+@runners.register("episode")
+class EpisodeRunner:
+    """A training env (seeded once with the run seed) and a separate test env."""
+
+    def __init__(self, cfg: Any) -> None:
+        self.cfg = cfg
+        self.env = make_env(cfg)
+        self.test_env = make_env(cfg)
+        self.info: EnvInfo = self.env.get_env_info()
+        self.recorder = EpisodeRecorder(self.info)
+        self.t_env = 0
+        self.episodes = 0
+        self._seed_next: int | None = int(cfg.seed)
+        self.mac: Any = None
+
+    def setup(self, mac: Any) -> None:
+        self.mac = mac
+
+    def run(self, test_mode: bool = False, env: MultiAgentEnv | None = None,
+            seed: int | None = None) -> tuple[EpisodeRecorder, float]:
+        """One episode; training episodes advance ``t_env``. Returns the recorder and the return."""
+        env = env or self.env
+        if not test_mode:
+            seed, self._seed_next = self._seed_next, None  # seed once, then the env's RNG runs on
+        obs, state = env.reset(seed=seed)
+        rec = self.recorder
+        rec.start(obs, state, env.get_avail_actions())
+        self.mac.init_hidden(1)
+        episode_return, done = 0.0, False
+        while not done:
+            actions = self.mac.select_actions(torch.from_numpy(rec.obs[rec.length]).unsqueeze(0),
+                                              torch.from_numpy(rec.avail[rec.length]).unsqueeze(0),
+                                              self.t_env, test_mode)[0].numpy()
+            reward, terminated, truncated, _ = env.step(actions)
+            episode_return += reward
+            done = terminated or truncated or rec.length + 1 >= self.info.episode_limit
+            rec.add(actions, reward, terminated, done and not terminated,
+                    env.get_obs(), env.get_state(), env.get_avail_actions())
+        if not test_mode:
+            self.t_env += rec.length
+            self.episodes += 1
+        return rec, episode_return
+
+    def run_tests(self) -> dict[str, float]:
+        """``test_nepisode`` greedy episodes on the test env, one fixed seed each."""
+        returns, lengths = [], []
+        for s in test_seeds(self.cfg):
+            rec, ret = self.run(test_mode=True, env=self.test_env, seed=s)
+            returns.append(ret)
+            lengths.append(rec.length)
+        return summarise_tests(returns, lengths)
+
+    def close(self) -> None:
+        self.env.close()
+        self.test_env.close()
