@@ -81,7 +81,7 @@ def _type_ok(default: Any, value: Any) -> bool:
     if isinstance(default, (list, tuple)):
         return isinstance(value, (list, tuple)) or isinstance(value, str)
     if isinstance(default, str):
-        # a string key may also hold a list (e.g. agent_sharing: shared | [[0], [1, 2]])
+        # a string key may also hold a list (e.g. agent_groups: shared | [[0], [1, 2]])
         return isinstance(value, (str, list, tuple))
     return isinstance(value, type(default))
 

@@ -10,7 +10,12 @@ import os
 import sys
 from typing import Any
 
-from sacred import SETTINGS, Experiment
+import warnings
+
+# Sacred imports pkg_resources, whose deprecation warning would break the one-line error contract
+warnings.filterwarnings("ignore", message="pkg_resources is deprecated", category=UserWarning)
+
+from sacred import SETTINGS, Experiment  # noqa: E402
 from sacred.arg_parser import get_config_updates
 from sacred.observers import FileStorageObserver
 from sacred.utils import apply_backspaces_and_linefeeds

@@ -35,7 +35,8 @@ class Experiment:
         self.mac = controllers.get(cfg.mac)(self.info, cfg)
         self.runner.setup(self.mac)
         self.learner = learners.get(cfg.learner)(self.mac, self.info, cfg)
-        self.buffer = buffers.get(self.learner.buffer)(self.info, int(cfg.buffer_size), seed=int(cfg.seed))
+        self.buffer = buffers.get(self.learner.buffer)(self.info, int(cfg.buffer_size), seed=int(cfg.seed),
+                                                       obs_dim=getattr(self.mac, "input_dim", None))
         self.n_updates = 0
         self.best_test = -float("inf")
 
@@ -76,6 +77,7 @@ class Experiment:
         last_test = last_log = last_save = runner.t_env
         returns: list[float] = []
         update_stats: list[dict[str, float]] = []
+        new_data = 0
         t_start, t0_env, t0_upd = time.time(), runner.t_env, self.n_updates
         win_time, win_env, win_upd = t_start, runner.t_env, self.n_updates
         self.test()
@@ -83,10 +85,14 @@ class Experiment:
                    mininterval=5.0, unit="step", dynamic_ncols=False, ncols=80)
         while runner.t_env < cfg.t_max:
             t_before = runner.t_env
-            episode, ret = runner.run(test_mode=False)
-            returns.append(ret)
-            self.buffer.insert(episode)
-            if self.buffer.can_sample(int(cfg.batch_size)):  # one mini-batch per finished episode
+            data, rets = runner.run(test_mode=False)
+            returns += rets
+            self.buffer.insert(data)
+            new_data += runner.t_env - t_before
+            # default: one mini-batch per new sample (episode or transition), the thesis's rule
+            for _ in range(int(cfg.updates_per_round) or data.n_samples):
+                if not self.buffer.can_sample(int(cfg.batch_size)):
+                    break
                 update_stats.append(self.learner.train(self.buffer.sample(int(cfg.batch_size)), runner.t_env))
                 self.n_updates += 1
             bar.update(runner.t_env - t_before)
@@ -109,8 +115,9 @@ class Experiment:
                     self.logger.log_stat(k, v, t)
                 self.logger.log_stat("env_steps_per_s", (t - win_env) / (now - win_time), t)
                 self.logger.log_stat("updates_per_s", (self.n_updates - win_upd) / (now - win_time), t)
+                self.logger.log_stat("update_to_data", (self.n_updates - win_upd) / max(new_data, 1), t)
                 win_time, win_env, win_upd = now, t, self.n_updates
-                returns, update_stats = [], []
+                returns, update_stats, new_data = [], [], 0
                 self.logger.print_recent(t)
         bar.close()
         final = self.test()

@@ -35,7 +35,7 @@ def validate(cfg: Mapping[str, Any], alg_name: str = "") -> None:
     env = env_cls.from_args(dict(cfg.get("env_args") or {}))  # checks env_args keys and values
     n_agents = env.get_env_info().n_agents
     env.close()
-    for key in ("agent_sharing", "actor_sharing", "critic_sharing"):
+    for key in ("agent_groups", "actor_groups", "critic_groups"):
         if key in cfg:
             try:
                 AgentGroups(cfg[key], n_agents, key)

@@ -1,2 +1,2 @@
 """Replay buffers and action selection; importing registers the buffers."""
-from . import episode_buffer  # noqa: F401
+from . import episode_buffer, transition_buffer  # noqa: F401

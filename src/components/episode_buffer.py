@@ -45,6 +45,11 @@ class EpisodeRecorder:
         self.truncated = np.zeros(T, np.float32)
         self.length = 0
 
+    @property
+    def n_samples(self) -> int:
+        """One episode: recurrent learners do one update per finished episode."""
+        return 1
+
     def start(self, obs: np.ndarray, state: np.ndarray, avail: np.ndarray) -> None:
         self.length = 0
         self.terminated[:] = 0
@@ -64,7 +69,7 @@ class EpisodeRecorder:
 class EpisodeBuffer:
     """Ring buffer of ``capacity`` episodes, sampled uniformly."""
 
-    def __init__(self, info: EnvInfo, capacity: int, seed: int = 0) -> None:
+    def __init__(self, info: EnvInfo, capacity: int, seed: int = 0, obs_dim: int | None = None) -> None:
         T, N = info.episode_limit, info.n_agents
         self.capacity = capacity
         self.obs = torch.zeros(capacity, T + 1, N, info.obs_shape)

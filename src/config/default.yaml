@@ -5,6 +5,7 @@
 runner: episode          # episode: one env, whole episodes
 mac: discrete            # controller
 batch_size_run: 1        # envs collecting in parallel
+single_agent_view: false  # one agent: global state in, the whole action out (TD3/DQN baselines)
 plugins: []              # modules to import first, e.g. [my_pkg.my_learner]: they may register components
 
 # --- run length, testing, logging ---
@@ -28,6 +29,7 @@ evaluate: false          # with checkpoint_path: only run the test episodes
 gamma: 0.99
 batch_size: 20           # episodes (recurrent) or transitions (feed-forward)
 buffer_size: 1000        # episodes or transitions
+updates_per_round: 0     # learner updates after each collection round; 0: one per new episode/transition
 lr: 0.001
 grad_norm_clip: 0.5
 torch_threads: 1         # small nets: one thread is faster here

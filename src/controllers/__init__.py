@@ -1,2 +1,2 @@
 """Controllers; importing this package registers them."""
-from . import discrete  # noqa: F401
+from . import continuous, discrete  # noqa: F401

@@ -24,7 +24,7 @@ class DiscreteController(nn.Module):
         self.n_agents, self.n_actions = info.n_agents, info.n_actions
         self.obs_last_action, self.obs_agent_id = cfg.obs_last_action, cfg.obs_agent_id
         input_dim = info.obs_shape + self.n_actions * self.obs_last_action + self.n_agents * self.obs_agent_id
-        groups = AgentGroups(cfg.agent_sharing, info.n_agents, "agent_sharing")
+        groups = AgentGroups(cfg.agent_groups, info.n_agents, "agent_groups")
         self.agent = agents.get(cfg.agent)(input_dim, self.n_actions, groups, hidden_dim=cfg.hidden_dim)
         self.epsilon = LinearSchedule(cfg.epsilon_start, cfg.epsilon_finish, cfg.epsilon_anneal_time)
         self.generator = torch.Generator().manual_seed(int(cfg.seed))

@@ -1,2 +1,2 @@
 """Environment adapters; importing this package registers them."""
-from . import pistonball  # noqa: F401
+from . import mamujoco, pistonball  # noqa: F401

@@ -1,2 +1,2 @@
 """Learners; importing this package registers them."""
-from . import q_learner  # noqa: F401
+from . import facmac, iql_continuous, jad3, maddpg, q_learner, td3  # noqa: F401

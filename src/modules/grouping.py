@@ -13,7 +13,7 @@ class AgentGroups:
     lists of agent indices that together cover every agent once, e.g. ``[[0, 14], [1, 2, ..., 13]]``.
     """
 
-    def __init__(self, spec: Any, n_agents: int, key: str = "agent_sharing") -> None:
+    def __init__(self, spec: Any, n_agents: int, key: str = "agent_groups") -> None:
         if spec == "shared":
             groups: list[list[int]] = [list(range(n_agents))]
         elif spec == "individual":
@@ -31,6 +31,15 @@ class AgentGroups:
         for g, members in enumerate(groups):
             index[members] = g
         self.index = index  # (n_agents,) group of each agent
+
+    def repeated(self, copies: int) -> "AgentGroups":
+        """``copies`` independent weight sets for the same agents, as ``copies × n_agents`` virtual agents.
+
+        Copy ``k`` of agent ``a`` is virtual agent ``k·N + a`` in group ``k·G + g(a)``; one batched
+        forward then computes every copy (e.g. both TD3 approximations) at once.
+        """
+        n = self.index.numel()
+        return AgentGroups([[a + k * n for a in g] for k in range(copies) for g in self.groups], n * copies)
 
     @property
     def shared(self) -> bool:

@@ -1,2 +1,2 @@
 """Runners; importing this package registers them."""
-from . import episode_runner  # noqa: F401
+from . import episode_runner, parallel_runner  # noqa: F401

@@ -8,11 +8,8 @@ import torch
 
 from ..components.episode_buffer import EpisodeRecorder
 from ..envs.base import EnvInfo, MultiAgentEnv
-from ..registry import envs, runners
-
-
-def make_env(cfg: Any) -> MultiAgentEnv:
-    return envs.get(cfg.env).from_args(dict(cfg.env_args))
+from ..registry import runners
+from .make_env import make_env
 
 
 def test_seeds(cfg: Any) -> list[int]:
@@ -44,7 +41,7 @@ class EpisodeRunner:
         self.mac = mac
 
     def run(self, test_mode: bool = False, env: MultiAgentEnv | None = None,
-            seed: int | None = None) -> tuple[EpisodeRecorder, float]:
+            seed: int | None = None) -> tuple[EpisodeRecorder, list[float]]:
         """One episode; training episodes advance ``t_env``. Returns the recorder and the return."""
         env = env or self.env
         if not test_mode:
@@ -66,14 +63,14 @@ class EpisodeRunner:
         if not test_mode:
             self.t_env += rec.length
             self.episodes += 1
-        return rec, episode_return
+        return rec, [episode_return]
 
     def run_tests(self) -> dict[str, float]:
         """``test_nepisode`` greedy episodes on the test env, one fixed seed each."""
         returns, lengths = [], []
         for s in test_seeds(self.cfg):
             rec, ret = self.run(test_mode=True, env=self.test_env, seed=s)
-            returns.append(ret)
+            returns += ret
             lengths.append(rec.length)
         return summarise_tests(returns, lengths)
 

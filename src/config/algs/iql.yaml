@@ -3,7 +3,7 @@ learner: q_learner
 mac: discrete
 agent: rnn
 hidden_dim: 256
-agent_sharing: shared
+agent_groups: shared
 obs_last_action: true
 obs_agent_id: false
 mixer: ""

@@ -4,7 +4,7 @@ learner: q_learner
 mac: discrete
 agent: rnn
 hidden_dim: 64
-agent_sharing: shared    # shared | individual | [[0, 14], [1, 2, ..., 13]]
+agent_groups: shared    # shared | individual | [[0, 14], [1, 2, ..., 13]]
 obs_last_action: true
 obs_agent_id: false
 mixer: qmix

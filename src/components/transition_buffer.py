@@ -1,0 +1,77 @@
+"""Preallocated replay of single transitions for feed-forward actor-critic methods.
+
+Stores (o, s, u, r, terminated, o', s'); a time-limit cut is stored as not terminated, so the
+target bootstraps from o', s'. Observations are the actor/critic input features (with the
+last K observation-action pairs when ``obs_history`` is used).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+
+from ..envs.base import EnvInfo
+from ..registry import buffers
+
+
+@dataclass
+class TransitionBatch:
+    obs: torch.Tensor  # (B, N, F)
+    state: torch.Tensor  # (B, S)
+    actions: torch.Tensor  # (B, N, A)
+    reward: torch.Tensor  # (B,)
+    terminated: torch.Tensor  # (B,)
+    next_obs: torch.Tensor  # (B, N, F)
+    next_state: torch.Tensor  # (B, S)
+
+
+@dataclass
+class TransitionChunk:
+    """Transitions collected in one round (numpy), for ``TransitionBuffer.insert``."""
+
+    obs: np.ndarray
+    state: np.ndarray
+    actions: np.ndarray
+    reward: np.ndarray
+    terminated: np.ndarray
+    next_obs: np.ndarray
+    next_state: np.ndarray
+
+    @property
+    def n_samples(self) -> int:
+        return int(self.reward.shape[0])
+
+
+@buffers.register("transition")
+class TransitionBuffer:
+    """Ring buffer of ``capacity`` transitions, sampled uniformly with replacement."""
+
+    def __init__(self, info: EnvInfo, capacity: int, seed: int = 0, obs_dim: int | None = None) -> None:
+        F, N, A = obs_dim or info.obs_shape, info.n_agents, info.n_actions
+        self.capacity = capacity
+        self.obs = torch.zeros(capacity, N, F)
+        self.next_obs = torch.zeros(capacity, N, F)
+        self.state = torch.zeros(capacity, info.state_shape)
+        self.next_state = torch.zeros(capacity, info.state_shape)
+        self.actions = torch.zeros(capacity, N, A)
+        self.reward = torch.zeros(capacity)
+        self.terminated = torch.zeros(capacity)
+        self.index, self.size = 0, 0
+        self.generator = torch.Generator().manual_seed(seed)
+
+    def insert(self, chunk: TransitionChunk) -> None:
+        n = chunk.n_samples
+        idx = (self.index + torch.arange(n)) % self.capacity
+        for name in ("obs", "next_obs", "state", "next_state", "actions", "reward", "terminated"):
+            getattr(self, name)[idx] = torch.as_tensor(getattr(chunk, name), dtype=torch.float32)
+        self.index = (self.index + n) % self.capacity
+        self.size = min(self.size + n, self.capacity)
+
+    def can_sample(self, batch_size: int) -> bool:
+        return self.size >= batch_size
+
+    def sample(self, batch_size: int) -> TransitionBatch:
+        idx = torch.randint(0, self.size, (batch_size,), generator=self.generator)
+        return TransitionBatch(self.obs[idx], self.state[idx], self.actions[idx], self.reward[idx],
+                               self.terminated[idx], self.next_obs[idx], self.next_state[idx])

@@ -1,0 +1,29 @@
+# FACMAC (thesis §5.3) with its best continuous-Pistonball settings (§7.2.2): σ 0.2 -> 0.05,
+# grad-norm clip 50, mixer 32.
+learner: facmac
+runner: parallel
+mac: continuous
+actor: mlp_actor
+actor_hidden_dim: 64
+actor_groups: shared
+critic: agent
+critic_hidden_dim: 64
+critic_groups: shared
+obs_agent_id: false
+obs_history: 0
+mixer: qmix
+mixer_args:
+  mixing_embed_dim: 32
+  hypernet_layers: 1
+  hypernet_embed: 64
+  monotonic: true        # false: FACMAC's non-monotonic mixing
+sigma_start: 0.2
+sigma_finish: 0.05
+sigma_anneal_time: 0
+start_steps: 0
+actor_lr: 0.001
+critic_lr: 0.001
+actor_grad_norm_clip: 50.0
+critic_grad_norm_clip: 50.0
+target_tau: 0.005
+batch_size: 100

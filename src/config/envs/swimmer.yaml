@@ -1,0 +1,19 @@
+# ManyAgent Swimmer 2x2 (SPEC §2.2): 2 agents x 2 hinges, agent_obsk 0, 1000-step episodes
+# ending by time limit only. The thesis ran 8 envs and 1,000 updates per 8,000 steps.
+env: mamujoco
+env_args:
+  scenario: ManySegmentSwimmer
+  agent_conf: 2x2
+  agent_obsk: 0
+  local_categories: null
+  global_categories: null
+  add_root_obs: false    # true: the root ("sliders") qpos/qvel in every observation
+  max_episode_steps: 1000
+t_max: 4000000
+batch_size_run: 8
+updates_per_round: 1000
+test_interval: 40000
+test_nepisode: 10
+log_interval: 40000
+save_model_interval: 500000
+buffer_size: 1000000

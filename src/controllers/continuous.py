@@ -1,0 +1,67 @@
+"""Controller for deterministic continuous actors with Gaussian exploration.
+
+Training actions: uniform in the Box for the first ``start_steps`` env steps, then
+π(o) + N(0, σ_t) with σ_t decayed linearly from ``sigma_start`` to ``sigma_finish`` over
+``sigma_anneal_time`` steps, clipped to the Box. Test actions are π(o).
+"""
+from __future__ import annotations
+
+from typing import Any
+
+import torch
+import torch.nn as nn
+
+from ..components.obs_history import feature_dim
+from ..envs.base import EnvInfo
+from ..modules.grouping import AgentGroups
+from ..registry import agents, controllers
+from ..utils.schedules import LinearSchedule
+
+
+def add_agent_id(x: torch.Tensor, n_agents: int) -> torch.Tensor:
+    """Append a one-hot agent id to ``(..., N, F)`` inputs."""
+    eye = torch.eye(n_agents, dtype=x.dtype).expand(*x.shape[:-2], n_agents, n_agents)
+    return torch.cat([x, eye], dim=-1)
+
+
+@controllers.register("continuous")
+class ContinuousController(nn.Module):
+    def __init__(self, info: EnvInfo, cfg: Any) -> None:
+        super().__init__()
+        self.n_agents, self.action_dim = info.n_agents, info.n_actions
+        self.obs_agent_id = bool(cfg.obs_agent_id)
+        self.input_dim = feature_dim(info.obs_shape, info.n_actions, int(cfg.obs_history))  # what the runner gives
+        groups = AgentGroups(cfg.actor_groups, info.n_agents, "actor_groups")
+        self.actor = agents.get(cfg.actor)(self.input_dim + self.n_agents * self.obs_agent_id, self.action_dim,
+                                           groups, hidden_dim=cfg.actor_hidden_dim,
+                                           low=info.action_low, high=info.action_high)
+        self.register_buffer("low", torch.tensor(info.action_low, dtype=torch.float32), persistent=False)
+        self.register_buffer("high", torch.tensor(info.action_high, dtype=torch.float32), persistent=False)
+        anneal = int(cfg.sigma_anneal_time) or int(cfg.t_max)  # 0: over the whole run
+        self.sigma = LinearSchedule(cfg.sigma_start, cfg.sigma_finish, anneal)
+        self.start_steps = int(cfg.start_steps)
+        self.generator = torch.Generator().manual_seed(int(cfg.seed))
+
+    def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        """Deterministic actions π(o) for ``obs (..., N, F)`` -> ``(..., N, A)``."""
+        return self.actor(add_agent_id(obs, self.n_agents) if self.obs_agent_id else obs)
+
+    def init_hidden(self, batch_size: int) -> None:  # feed-forward: nothing to reset
+        pass
+
+    def clip(self, actions: torch.Tensor) -> torch.Tensor:
+        return torch.max(torch.min(actions, self.high), self.low)
+
+    @torch.no_grad()
+    def select_actions(self, obs: torch.Tensor, avail: torch.Tensor | None, t_env: int, test_mode: bool) -> torch.Tensor:
+        if test_mode:
+            return self(obs)
+        shape = (*obs.shape[:-1], self.action_dim)
+        if t_env < self.start_steps:
+            u = torch.rand(shape, generator=self.generator)
+            return self.low + u * (self.high - self.low)
+        noise = torch.randn(shape, generator=self.generator) * self.sigma(t_env)
+        return self.clip(self(obs) + noise)
+
+    def exploration(self, t_env: int) -> dict[str, float]:
+        return {"sigma": self.sigma(t_env)}

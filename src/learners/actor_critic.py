@@ -1,0 +1,97 @@
+"""What FACMAC, JAD3, continuous IQL and TD3 share: actors, per-agent critics, mixers, targets.
+
+``n_approx`` complete critic+mixer approximations are kept (JAD3/TD3: 2). The critic computes
+every approximation of every Q_a in one batched forward: ``(B, n_approx, N)``.
+"""
+from __future__ import annotations
+
+import copy
+from typing import Any
+
+import torch
+import torch.nn as nn
+
+from ..components.transition_buffer import TransitionBatch
+from ..controllers.continuous import add_agent_id
+from ..envs.base import EnvInfo
+from ..modules.grouping import AgentGroups
+from ..registry import critics, mixers
+from .targets import grad_step, soft_update
+
+
+class ActorCriticLearner:
+    action_type = "continuous"
+    buffer = "transition"
+    n_approx = 1
+
+    def __init__(self, mac: Any, info: EnvInfo, cfg: Any) -> None:
+        self.mac, self.cfg, self.info = mac, cfg, info
+        self.target_mac = copy.deepcopy(mac)
+        n = info.n_agents
+        critic_in = mac.input_dim + n * bool(cfg.obs_agent_id)
+        groups = AgentGroups(cfg.critic_groups, n, "critic_groups")
+        self.critic = critics.get(cfg.critic)(critic_in, info.n_actions, groups, hidden_dim=cfg.critic_hidden_dim,
+                                              copies=self.n_approx)
+        self.mixers = None
+        if cfg.mixer:
+            self.mixers = nn.ModuleList([mixers.get(cfg.mixer)(n, info.state_shape, **dict(cfg.mixer_args))
+                                         for _ in range(self.n_approx)])
+        self.target_critic = copy.deepcopy(self.critic)
+        self.target_mixers = copy.deepcopy(self.mixers)
+        self.actor_params = list(mac.parameters())
+        self.critic_params = list(self.critic.parameters()) + (list(self.mixers.parameters()) if self.mixers else [])
+        self.actor_optimiser = torch.optim.Adam(self.actor_params, lr=cfg.actor_lr)
+        self.critic_optimiser = torch.optim.Adam(self.critic_params, lr=cfg.critic_lr)
+        self.n_updates = 0
+
+    # --- building blocks -----------------------------------------------------------------
+    def q_agents(self, critic: nn.Module, obs: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
+        """Q_a(o_a, u_a) of every approximation: ``(B, n_approx, N)``."""
+        return critic(add_agent_id(obs, self.info.n_agents) if self.cfg.obs_agent_id else obs, actions)
+
+    def mix(self, mixer_list: nn.ModuleList | None, q_agents: torch.Tensor, state: torch.Tensor) -> torch.Tensor:
+        """Q_tot of every approximation ``(B, n_approx)``; without a mixer the Q_a stay ``(B, n_approx, N)``."""
+        if mixer_list is None:
+            return q_agents
+        return torch.cat([m(q_agents[:, k], state) for k, m in enumerate(mixer_list)], dim=-1)
+
+    def bootstrap(self, batch: TransitionBatch, next_q: torch.Tensor) -> torch.Tensor:
+        """r + γ (1 − terminated) · next_q, broadcast over the trailing axes of ``next_q``."""
+        shape = (-1,) + (1,) * (next_q.dim() - 1)
+        return batch.reward.view(shape) + self.cfg.gamma * (1 - batch.terminated.view(shape)) * next_q
+
+    def critic_step(self, loss: torch.Tensor) -> float:
+        return grad_step(self.critic_optimiser, self.critic_params, loss, self.cfg.critic_grad_norm_clip)
+
+    def actor_step(self, loss: torch.Tensor) -> float:
+        """Gradients flow into the actor parameters only; no critic or mixer weight changes."""
+        self.actor_optimiser.zero_grad(set_to_none=True)
+        loss.backward(inputs=self.actor_params)
+        norm = torch.nn.utils.clip_grad_norm_(self.actor_params, self.cfg.actor_grad_norm_clip)
+        self.actor_optimiser.step()
+        return float(norm)
+
+    def update_targets(self) -> None:
+        """Polyak: target ← (1 − τ)·target + τ·online, for actors, critics and mixers."""
+        tau = self.cfg.target_tau
+        soft_update(self.target_mac, self.mac, tau)
+        soft_update(self.target_critic, self.critic, tau)
+        if self.mixers is not None:
+            soft_update(self.target_mixers, self.mixers, tau)
+
+    # --- checkpoints -------------------------------------------------------------------------
+    def _modules(self) -> dict[str, Any]:
+        mods = {"mac": self.mac, "target_mac": self.target_mac, "critic": self.critic,
+                "target_critic": self.target_critic, "actor_optimiser": self.actor_optimiser,
+                "critic_optimiser": self.critic_optimiser}
+        if self.mixers is not None:
+            mods.update(mixers=self.mixers, target_mixers=self.target_mixers)
+        return mods
+
+    def state_dict(self) -> dict:
+        return {**{k: m.state_dict() for k, m in self._modules().items()}, "n_updates": self.n_updates}
+
+    def load_state_dict(self, d: dict) -> None:
+        for k, m in self._modules().items():
+            m.load_state_dict(d[k])
+        self.n_updates = d["n_updates"]

@@ -1,0 +1,83 @@
+"""JAD3 (thesis §6): FACMAC plus TD3's fixes.
+
+Two complete critic+mixer approximations j = 1, 2 (eq. 53):
+    L(φ_j) = E[(y_tot − Q_tot_j(τ, u, s; φ_j))²]
+    y_tot  = r + γ (1 − terminated) min_k Q_tot_k(τ', π(τ'; θ_targ) + ξ, s'; φ_targ_k),
+    ξ ~ clip(N(0, σ_target,t), −c, c),   σ_target decayed linearly.
+Every ``policy_delay`` critic updates, the actors and all targets are updated; the actor
+maximises (eq. 54) min_j Q_a_j(τ_a, π_a(τ_a)) (``actor_update: individual``) or
+min_j Q_tot_j(τ, π(τ), s) (``joint``); ``actor_min: false`` uses approximation 1 only (TD3 style).
+"""
+from __future__ import annotations
+
+from typing import Any
+
+import torch
+import torch.nn.functional as F
+
+from ..components.transition_buffer import TransitionBatch
+from ..envs.base import EnvInfo
+from ..registry import learners
+from ..utils.schedules import LinearSchedule
+from .actor_critic import ActorCriticLearner
+
+
+def target_policy_noise(actions: torch.Tensor, sigma: float, clip: float, generator: torch.Generator) -> torch.Tensor:
+    """ξ ~ clip(N(0, σ), −c, c), one draw per action entry."""
+    return (torch.randn(actions.shape, generator=generator) * sigma).clamp(-clip, clip)
+
+
+@learners.register("jad3")
+class JAD3Learner(ActorCriticLearner):
+    n_approx = 2
+
+    def __init__(self, mac: Any, info: EnvInfo, cfg: Any) -> None:
+        if cfg.actor_update not in ("individual", "joint"):
+            raise ValueError(f"actor_update: must be 'individual' or 'joint', got {cfg.actor_update!r}")
+        if cfg.actor_update == "joint" and not cfg.mixer:
+            raise ValueError("actor_update: 'joint' needs a mixer (set mixer)")
+        super().__init__(mac, info, cfg)
+        anneal = int(cfg.sigma_anneal_time) or int(cfg.t_max)
+        self.target_sigma = LinearSchedule(cfg.target_sigma_start, cfg.target_sigma_finish, anneal)
+        self.generator = torch.Generator().manual_seed(int(cfg.seed) + 1)
+        self.n_critic_updates = 0
+        self.last_actor: dict[str, float] = {}
+
+    def critic_target(self, batch: TransitionBatch, t_env: int) -> torch.Tensor:
+        """y_tot of eq. 53 (or y_a without a mixer): min over the two target approximations."""
+        with torch.no_grad():
+            pi_next = self.target_mac(batch.next_obs)
+            xi = target_policy_noise(pi_next, self.target_sigma(t_env), self.cfg.target_noise_clip, self.generator)
+            next_actions = self.mac.clip(pi_next + xi)
+            next_q = self.mix(self.target_mixers, self.q_agents(self.target_critic, batch.next_obs, next_actions),
+                              batch.next_state)  # (B, 2[, N])
+            return self.bootstrap(batch, next_q.min(dim=1).values)
+
+    def actor_objective(self, batch: TransitionBatch) -> torch.Tensor:
+        """eq. 54: min over approximations of Q_a (individual) or Q_tot (joint) at π(τ)."""
+        q = self.q_agents(self.critic, batch.obs, self.mac(batch.obs))  # (B, 2, N)
+        if self.cfg.actor_update == "joint":
+            q = self.mix(self.mixers, q, batch.state)  # (B, 2)
+        return q.min(dim=1).values if self.cfg.actor_min else q[:, 0]
+
+    def train(self, batch: TransitionBatch, t_env: int) -> dict[str, float]:
+        y = self.critic_target(batch, t_env)
+        q = self.mix(self.mixers, self.q_agents(self.critic, batch.obs, batch.actions), batch.state)  # (B, 2[, N])
+        critic_loss = F.mse_loss(q[:, 0], y) + F.mse_loss(q[:, 1], y)  # both approximations, one target
+        critic_norm = self.critic_step(critic_loss)
+        self.n_critic_updates += 1
+
+        if self.n_critic_updates % self.cfg.policy_delay == 0:  # delayed actor and target updates
+            actor_loss = -self.actor_objective(batch).mean()
+            self.last_actor = {"actor_loss": actor_loss.item(), "actor_grad_norm": self.actor_step(actor_loss)}
+            self.update_targets()
+        self.n_updates += 1
+        return {"critic_loss": critic_loss.item(), "q_taken_mean": q.mean().item(), "critic_grad_norm": critic_norm,
+                "target_sigma": self.target_sigma(t_env), **self.last_actor}
+
+    def state_dict(self) -> dict:
+        return {**super().state_dict(), "n_critic_updates": self.n_critic_updates}
+
+    def load_state_dict(self, d: dict) -> None:
+        super().load_state_dict(d)
+        self.n_critic_updates = d["n_critic_updates"]

@@ -1,0 +1,64 @@
+"""MADDPG (thesis §5.2) for a cooperative task: one centralised critic Q(s, u_1..u_N).
+
+    critic (eq. 44): L(φ) = E[(Q(s, u; φ) − y)²],  y = r + γ (1 − terminated) Q(s', π'(o'); φ_targ)
+    actor  (eq. 45): J(θ_a) = E[Q(s, u_1, ..., π_a(o_a), ..., u_N)], the other agents' u from the buffer
+The thesis writes eq. 45 with the target critic; as in the MADDPG paper we use the online one.
+"""
+from __future__ import annotations
+
+import copy
+from typing import Any
+
+import torch
+import torch.nn.functional as F
+
+from ..components.transition_buffer import TransitionBatch
+from ..envs.base import EnvInfo
+from ..registry import critics, learners
+from .actor_critic import ActorCriticLearner
+from .targets import grad_step, soft_update
+
+
+def own_action_joint(buffer_actions: torch.Tensor, policy_actions: torch.Tensor) -> torch.Tensor:
+    """``(B, N, A)`` x2 -> ``(B, N, N·A)``: row a is the buffer's joint action with u_a = π_a(o_a)."""
+    n = buffer_actions.shape[1]
+    eye = torch.eye(n, dtype=buffer_actions.dtype).unsqueeze(-1)  # (N, N, 1): row a selects agent a
+    joint = buffer_actions.unsqueeze(1) * (1 - eye) + policy_actions.unsqueeze(1) * eye  # (B, N, N, A)
+    return joint.flatten(-2)
+
+
+@learners.register("maddpg")
+class MADDPGLearner(ActorCriticLearner):
+    def __init__(self, mac: Any, info: EnvInfo, cfg: Any) -> None:
+        self.mac, self.cfg, self.info = mac, cfg, info
+        self.target_mac = copy.deepcopy(mac)
+        self.critic = critics.get(cfg.critic)(info.state_shape, info.n_agents * info.n_actions,
+                                              hidden_dim=cfg.critic_hidden_dim)
+        self.target_critic = copy.deepcopy(self.critic)
+        self.mixers = self.target_mixers = None
+        self.actor_params = list(mac.parameters())
+        self.critic_params = list(self.critic.parameters())
+        self.actor_optimiser = torch.optim.Adam(self.actor_params, lr=cfg.actor_lr)
+        self.critic_optimiser = torch.optim.Adam(self.critic_params, lr=cfg.critic_lr)
+        self.n_updates = 0
+
+    def train(self, batch: TransitionBatch, t_env: int) -> dict[str, float]:
+        # critic, eq. 44
+        with torch.no_grad():
+            next_actions = self.target_mac(batch.next_obs).flatten(-2)
+            y = self.bootstrap(batch, self.target_critic(batch.next_state, next_actions).squeeze(-1))
+        q = self.critic(batch.state, batch.actions.flatten(-2)).squeeze(-1)
+        critic_loss = F.mse_loss(q, y)
+        critic_norm = grad_step(self.critic_optimiser, self.critic_params, critic_loss, self.cfg.critic_grad_norm_clip)
+
+        # actors, eq. 45: agent a's own action from its policy, the others' from the buffer
+        joint = own_action_joint(batch.actions, self.mac(batch.obs))  # (B, N, N·A)
+        state = batch.state.unsqueeze(1).expand(-1, self.info.n_agents, -1)
+        actor_loss = -self.critic(state, joint).mean()
+        actor_norm = self.actor_step(actor_loss)
+
+        soft_update(self.target_mac, self.mac, self.cfg.target_tau)
+        soft_update(self.target_critic, self.critic, self.cfg.target_tau)
+        self.n_updates += 1
+        return {"critic_loss": critic_loss.item(), "actor_loss": actor_loss.item(), "q_taken_mean": q.mean().item(),
+                "critic_grad_norm": critic_norm, "actor_grad_norm": actor_norm}

@@ -1,0 +1,34 @@
+"""Per-agent critic Q_a(o_a, u_a): a three-layer MLP with grouped weights, for FACMAC/JAD3/IQL."""
+from __future__ import annotations
+
+import torch
+import torch.nn as nn
+import torch.nn.functional as F
+
+from ...registry import critics
+from ..grouped import GroupedLinear
+from ..grouping import AgentGroups
+
+
+@critics.register("agent")
+class AgentCritic(nn.Module):
+    """``copies`` independent approximations of every Q_a, all computed in one batched forward.
+
+    ``forward(obs (..., N, O), actions (..., N, A))`` -> ``(..., copies, N)``.
+    """
+
+    def __init__(self, obs_dim: int, action_dim: int, groups: AgentGroups, hidden_dim: int = 64,
+                 copies: int = 1) -> None:
+        super().__init__()
+        self.copies, self.n_agents = copies, groups.index.numel()
+        virtual = groups.repeated(copies)
+        self.fc1 = GroupedLinear(obs_dim + action_dim, hidden_dim, virtual)
+        self.fc2 = GroupedLinear(hidden_dim, hidden_dim, virtual)
+        self.fc3 = GroupedLinear(hidden_dim, 1, virtual)
+
+    def forward(self, obs: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
+        x = torch.cat([obs, actions], dim=-1)
+        if self.copies > 1:
+            x = x.repeat(*([1] * (x.dim() - 2)), self.copies, 1)  # (..., copies·N, in)
+        q = self.fc3(F.relu(self.fc2(F.relu(self.fc1(x)))))
+        return q.reshape(*obs.shape[:-2], self.copies, self.n_agents)

@@ -1,0 +1,96 @@
+"""Collects transitions from ``batch_size_run`` envs in lockstep, one episode per env per round.
+
+With more than one env each runs in its own worker process; a single env runs in this
+process (no IPC per step). Test episodes run in this process, one env per fixed seed, all
+in lockstep so the actor does one batched forward per step.
+"""
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import torch
+
+from ..components.obs_history import ObsHistory
+from ..components.transition_buffer import TransitionChunk
+from ..envs.base import EnvInfo
+from ..registry import runners
+from .episode_runner import summarise_tests, test_seeds
+from .make_env import make_env
+from .vec_env import InProcessVecEnv, SubprocVecEnv
+
+
+@runners.register("parallel")
+class ParallelRunner:
+    def __init__(self, cfg: Any) -> None:
+        self.cfg = cfg
+        self.n_envs = int(cfg.batch_size_run)
+        if self.n_envs > 1:
+            self.vec: Any = SubprocVecEnv(cfg.to_dict(), self.n_envs, cfg.plugins)
+        else:
+            self.vec = InProcessVecEnv([make_env(cfg)])
+        self.test_vec = InProcessVecEnv([make_env(cfg) for _ in range(int(cfg.test_nepisode))])
+        self.info: EnvInfo = self.vec.info()
+        self.k = int(cfg.obs_history)
+        self.t_env = 0
+        self.episodes = 0
+        self._first_round = True
+        self.mac: Any = None
+
+    def setup(self, mac: Any) -> None:
+        self.mac = mac
+
+    def _episodes(self, vec: Any, seeds: list[int | None], test_mode: bool) -> tuple[TransitionChunk | None, list[float], list[int]]:
+        """One episode on each env of ``vec`` in lockstep; returns the transitions (training) and returns."""
+        info, n = self.info, len(seeds)
+        hist = ObsHistory(n, info.n_agents, info.obs_shape, info.n_actions, self.k)
+        first = vec.reset(list(range(n)), seeds)
+        obs = np.stack([o for o, _ in first]).astype(np.float32)
+        state = np.stack([s for _, s in first]).astype(np.float32)
+        feats = hist.features(obs)
+        active = np.ones(n, dtype=bool)
+        returns, lengths = np.zeros(n), np.zeros(n, dtype=np.int64)
+        record: list[tuple] = []
+        while active.any():
+            ids = np.flatnonzero(active)
+            actions = self.mac.select_actions(torch.from_numpy(feats[ids]), None, self.t_env, test_mode).numpy()
+            results = vec.step(ids, actions)
+            rew = np.array([r[0] for r in results], np.float32)
+            term = np.array([r[1] for r in results], dtype=bool)
+            trunc = np.array([r[2] for r in results], dtype=bool)
+            next_obs = np.stack([r[3] for r in results]).astype(np.float32)
+            next_state = np.stack([r[4] for r in results]).astype(np.float32)
+            hist.push(obs[ids], actions, ids)
+            obs[ids], state_prev, state[ids] = next_obs, state[ids], next_state
+            next_feats = hist.features(obs)[ids]
+            if not test_mode:
+                record.append((feats[ids], state_prev, actions, rew, term, next_feats, next_state))
+                self.t_env += len(ids)
+            feats[ids] = next_feats
+            returns[ids] += rew
+            lengths[ids] += 1
+            done = term | trunc | (lengths[ids] >= info.episode_limit)
+            active[ids[done]] = False
+        chunk = None
+        if record:
+            chunk = TransitionChunk(*(np.concatenate([r[j] for r in record]) for j in range(7)))
+            chunk.terminated = chunk.terminated.astype(np.float32)  # a time-limit cut is not terminal
+        return chunk, returns.tolist(), lengths.tolist()
+
+    def run(self, test_mode: bool = False) -> tuple[TransitionChunk, list[float]]:
+        """One collection round: an episode on every env; the run seed seeds the first round only."""
+        seeds: list[int | None] = [None] * self.n_envs
+        if self._first_round:
+            seeds = [int(self.cfg.seed) + i for i in range(self.n_envs)]
+            self._first_round = False
+        chunk, returns, _ = self._episodes(self.vec, seeds, test_mode=False)
+        self.episodes += self.n_envs
+        return chunk, returns
+
+    def run_tests(self) -> dict[str, float]:
+        _, returns, lengths = self._episodes(self.test_vec, test_seeds(self.cfg), test_mode=True)
+        return summarise_tests(returns, lengths)
+
+    def close(self) -> None:
+        self.vec.close()
+        self.test_vec.close()

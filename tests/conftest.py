@@ -1,0 +1,107 @@
+"""Shared helpers for the DecoMARL test-suite.
+
+* ``make_cfg(alg, env, **overrides)`` -> a validated ``FrozenConfig`` (dotted keys allowed).
+* ``run_main(args, tmp_path)``      -> ``python src/main.py ...`` in a subprocess (cwd = tmp_path).
+* ``train_in_process(cfg)``         -> ``run_experiment`` without Sacred; returns (result, logger).
+* ``sacred_run_dirs(results)``      -> the run directories Sacred wrote under a results root.
+"""
+from __future__ import annotations
+
+import json
+import logging
+import os
+import subprocess
+import sys
+from typing import Any, Mapping
+
+import pytest
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+MAIN = os.path.join(ROOT, "src", "main.py")
+
+# Keys that make in-process / subprocess runs quiet and small.
+QUIET = {"use_tensorboard": False, "use_tqdm": False}
+
+
+def _components():
+    from decomarl.registry import load_components
+    load_components()
+
+
+def sharing_key(alg: str = "qmix") -> str:
+    """The config key naming which agents share weights ("agent_groups", formerly "agent_sharing")."""
+    from decomarl.config_loader import load_layers
+    layers = load_layers(alg, "pistonball")
+    for key in ("agent_groups", "agent_sharing"):
+        if key in layers:
+            return key
+    raise AssertionError(f"no agent sharing key in the {alg} config")
+
+
+def make_cfg(alg: str = "qmix", env: str = "pistonball", overrides: Mapping[str, Any] | None = None,
+             **kw: Any):
+    """``FrozenConfig`` of ``build_config(alg, env, overrides)`` (after loading the registries)."""
+    from decomarl.config_loader import build_config
+    from decomarl.config_view import FrozenConfig
+    _components()
+    ov = {"seed": 0, **dict(overrides or {}), **kw}
+    return FrozenConfig(build_config(alg, env, ov))
+
+
+class RecordingLogger:
+    """A ``decomarl.utils.logging.Logger`` without Sacred/TensorBoard, console at WARNING."""
+
+    def __new__(cls):
+        from decomarl.utils.logging import Logger, console_logger
+        console = console_logger("decomarl.tests")
+        console.setLevel(logging.WARNING)
+        return Logger(console, None, None)
+
+
+def train_in_process(cfg) -> tuple[dict, Any]:
+    """``run_experiment(cfg)`` in this process; returns its result dict and the logger (``.recent``)."""
+    from decomarl.run import run_experiment
+    logger = RecordingLogger()
+    result = run_experiment(cfg, logger, None)
+    return result, logger
+
+
+def run_main(args: list[str], cwd: str, env: Mapping[str, str] | None = None,
+             timeout: float = 600) -> subprocess.CompletedProcess:
+    """``python src/main.py *args`` with ``cwd`` as working directory."""
+    full_env = dict(os.environ)
+    full_env.update(env or {})
+    return subprocess.run([sys.executable, MAIN, *args], cwd=cwd, env=full_env, capture_output=True,
+                          text=True, timeout=timeout)
+
+
+def sacred_run_dirs(results_root: str) -> list[str]:
+    """Sacred run dirs (``<root>/sacred/<env>/<alg>/<id>``), oldest id first."""
+    out = []
+    base = os.path.join(results_root, "sacred")
+    for dirpath, dirnames, filenames in os.walk(base):
+        if "run.json" in filenames:
+            out.append(dirpath)
+    return sorted(out, key=lambda p: (os.path.dirname(p), int(os.path.basename(p))))
+
+
+def read_metrics(run_dir: str) -> dict[str, dict[str, list]]:
+    with open(os.path.join(run_dir, "metrics.json")) as f:
+        return json.load(f)
+
+
+def read_run(run_dir: str) -> dict:
+    with open(os.path.join(run_dir, "run.json")) as f:
+        return json.load(f)
+
+
+def assert_completed(proc: subprocess.CompletedProcess, run_dir: str | None = None) -> None:
+    msg = f"rc={proc.returncode}\nstderr tail:\n{proc.stderr[-3000:]}"
+    assert proc.returncode == 0, msg
+    if run_dir is not None:
+        assert read_run(run_dir)["status"] == "COMPLETED", msg
+
+
+@pytest.fixture(scope="session")
+def components():
+    _components()

@@ -1,0 +1,174 @@
+"""Bad input: exit code 2, one line ``decomarl: error: ...`` naming the key/file, no run dir.
+
+The first half runs ``src/main.py`` in a subprocess (cwd = an empty tmp dir, so a stray
+``results/`` would show); the second half checks the same errors at ``build_config`` /
+``validate`` level, which is much faster.
+"""
+from __future__ import annotations
+
+import os
+
+import pytest
+
+from decomarl.config_loader import ConfigError, available, build_config
+from decomarl.config_view import FrozenConfig
+
+from conftest import make_cfg, run_main, sharing_key
+
+GROUPS = sharing_key("qmix")
+
+# id -> (argv before "with", "with" updates, substrings the one-line message must contain)
+CLI_CASES = {
+    "unknown_key": (["--config=qmix", "--env-config=pistonball"], ["foo=1"], ["foo", "unknown config key"]),
+    "unknown_nested_key": (["--config=qmix", "--env-config=pistonball"], ["env_args.bogus=1"],
+                           ["env_args.bogus"]),
+    "missing_config": (["--env-config=pistonball"], [], ["--config", "qmix", "vdn", "iql"]),
+    "unknown_config": (["--config=nosuchalg", "--env-config=pistonball"], [],
+                       ["--config=nosuchalg", "qmix", "vdn", "iql"]),
+    "missing_config_file": (["--config=does/not/exist.yaml", "--env-config=pistonball"], [],
+                            ["does/not/exist.yaml"]),
+    "unknown_env_config": (["--config=qmix", "--env-config=nosuchenv"], [], ["--env-config=nosuchenv", "pistonball"]),
+    "wrong_type_int": (["--config=qmix", "--env-config=pistonball"], ["t_max=abc"], ["t_max", "abc"]),
+    "wrong_type_nested": (["--config=qmix", "--env-config=pistonball"], ["env_args.n_pistons=1.5"],
+                          ["env_args.n_pistons", "1.5"]),
+    "qmix_continuous": (["--config=qmix", "--env-config=pistonball"], ["env_args.continuous=True"],
+                        ["qmix", "continuous", "discrete"]),
+    "bad_groups": (["--config=qmix", "--env-config=pistonball"],
+                   [f"{GROUPS}=[[0,1],[2]]", "env_args.n_pistons=5"], [GROUPS]),
+    "bad_groups_string": (["--config=vdn", "--env-config=pistonball"], [f"{GROUPS}=everyone"], [GROUPS, "everyone"]),
+    "missing_checkpoint": (["--config=qmix", "--env-config=pistonball"],
+                           ["checkpoint_path=/nonexistent/run/dir"], ["checkpoint_path", "/nonexistent/run/dir"]),
+    "nonpositive_t_max": (["--config=iql", "--env-config=pistonball"], ["t_max=0"], ["t_max"]),
+    "unknown_learner": (["--config=qmix", "--env-config=pistonball"], ["learner=nope"], ["learner", "nope", "q_learner"]),
+    "bad_env_value": (["--config=qmix", "--env-config=pistonball"], ["env_args.n_actions=4"], ["n_actions"]),
+    "bad_plugin": (["--config=qmix", "--env-config=pistonball"], ["plugins=['no_such_plugin_mod']"],
+                   ["plugins", "no_such_plugin_mod"]),
+}
+
+
+@pytest.mark.parametrize("case", list(CLI_CASES))
+def test_cli_error(case, tmp_path):
+    argv, updates, needles = CLI_CASES[case]
+    results = tmp_path / "res"
+    work = tmp_path / "cwd"
+    work.mkdir()
+    proc = run_main([*argv, "with", f"local_results_path={results}", *updates], cwd=str(work))
+    assert proc.returncode == 2, proc.stderr[-2000:]
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1, proc.stderr
+    msg = lines[0]
+    assert msg.startswith("decomarl: error: "), msg
+    for needle in needles:
+        assert needle in msg, f"{needle!r} not in {msg!r}"
+    assert not results.exists(), "a results dir was created"
+    assert os.listdir(work) == [], f"files written to cwd: {os.listdir(work)}"
+
+
+# ------------------------------------------------------------------------- build_config level
+@pytest.mark.parametrize("overrides, needle", [
+    ({"foo": 1}, "foo"),
+    ({"env_args.bogus": 1}, "env_args.bogus"),
+    ({"env_args": 5}, "env_args"),
+    ({"t_max": "abc"}, "t_max"),
+    ({"t_max": 1.5}, "t_max"),
+    ({"t_max": True}, "t_max"),               # a bool is not an int here
+    ({"env_args.n_pistons": 1.5}, "env_args.n_pistons"),
+    ({"env_args.continuous": "yes"}, "env_args.continuous"),
+    ({"gamma": "high"}, "gamma"),
+    ({"mixer_args.bogus": 2}, "mixer_args.bogus"),
+])
+def test_build_config_rejects(overrides, needle):
+    with pytest.raises(ConfigError) as e:
+        build_config("qmix", "pistonball", overrides)
+    msg = str(e.value)
+    assert needle in msg and "\n" not in msg
+
+
+def test_build_config_accepts_valid_overrides():
+    cfg = build_config("qmix", "pistonball", {"t_max": 10, "lr": 1, "env_args.n_pistons": 4, "seed": 3,
+                                              "mixer_args.monotonic": False})
+    assert cfg["t_max"] == 10 and cfg["lr"] == 1 and cfg["seed"] == 3
+    assert cfg["env_args"]["n_pistons"] == 4
+    assert cfg["env_args"]["max_cycles"] == 125  # siblings of an override keep their values
+    assert cfg["mixer_args"]["monotonic"] is False and cfg["mixer_args"]["mixing_embed_dim"] == 32
+
+
+def test_layering_order_alg_over_env_over_default():
+    cfg = build_config("qmix", "pistonball", {})
+    assert cfg["epsilon_anneal_time"] == 30000  # algs/qmix.yaml
+    assert cfg["grad_norm_clip"] == 50.0       # algs/qmix.yaml over default.yaml's 0.5
+    assert cfg["env"] == "pistonball"          # envs/pistonball.yaml
+    assert cfg["gamma"] == 0.99                # default.yaml
+    assert build_config("vdn", "pistonball", {})["grad_norm_clip"] == 0.5
+
+
+@pytest.mark.parametrize("alg, env, needles", [
+    ("", "pistonball", ["--config", "qmix"]),
+    ("nosuchalg", "pistonball", ["nosuchalg", "iql, qmix, vdn"]),
+    ("qmix", "", ["--env-config", "pistonball"]),
+    ("qmix", "nosuchenv", ["nosuchenv", "pistonball"]),
+    ("missing/alg.yaml", "pistonball", ["missing/alg.yaml", "no such file"]),
+])
+def test_build_config_bad_names(alg, env, needles):
+    with pytest.raises(ConfigError) as e:
+        build_config(alg, env, {})
+    for n in needles:
+        assert n in str(e.value)
+
+
+def test_available_lists_yaml_files():
+    assert {"qmix", "vdn", "iql"} <= set(available("algs"))
+    assert "pistonball" in available("envs")
+
+
+# ------------------------------------------------------------------------------ validate level
+def _validate(alg, **overrides):
+    from decomarl.validate import validate
+    cfg = make_cfg(alg, overrides=overrides)
+    validate(cfg.to_dict(), alg_name=alg)
+
+
+@pytest.mark.parametrize("alg, overrides, needle", [
+    ("qmix", {"env_args.continuous": True}, "continuous"),
+    ("iql", {"env_args.continuous": True}, "continuous"),
+    ("qmix", {GROUPS: [[0, 1], [2]], "env_args.n_pistons": 5}, GROUPS),
+    ("vdn", {GROUPS: [[0, 1, 2], [2, 3, 4]], "env_args.n_pistons": 5}, GROUPS),
+    ("qmix", {GROUPS: "bogus"}, GROUPS),
+    ("qmix", {"checkpoint_path": "/nonexistent/run"}, "checkpoint_path"),
+    ("qmix", {"t_max": 0}, "t_max"),
+    ("qmix", {"batch_size": -1}, "batch_size"),
+    ("qmix", {"mixer": "nosuchmixer"}, "nosuchmixer"),
+    ("qmix", {"learner": "nope"}, "nope"),
+    ("qmix", {"target_update_mode": "sometimes"}, "target_update_mode"),
+])
+def test_validate_rejects(alg, overrides, needle):
+    with pytest.raises(ConfigError) as e:
+        _validate(alg, **overrides)
+    assert needle in str(e.value) and "\n" not in str(e.value)
+
+
+def test_validate_rejects_empty_checkpoint_dir(tmp_path):
+    with pytest.raises(ConfigError, match="no checkpoints"):
+        _validate("qmix", checkpoint_path=str(tmp_path))
+
+
+def test_validate_rejects_bad_env_arg_value():
+    with pytest.raises(ValueError, match="n_actions"):
+        _validate("qmix", **{"env_args.n_actions": 4})
+
+
+@pytest.mark.parametrize("alg", ["qmix", "vdn", "iql"])
+@pytest.mark.parametrize("groups", ["shared", "individual", [[0, 4], [1, 2, 3]]])
+def test_validate_accepts_good_configs(alg, groups):
+    _validate(alg, **{GROUPS: groups, "env_args.n_pistons": 5})  # no exception
+
+
+def test_frozen_config_is_read_only():
+    cfg = FrozenConfig(build_config("qmix", "pistonball", {}))
+    assert cfg.env_args.n_pistons == 15
+    with pytest.raises(TypeError):
+        cfg.t_max = 5
+    with pytest.raises(TypeError):
+        cfg.env_args.n_pistons = 3
+    with pytest.raises(AttributeError, match="no_such_key"):
+        _ = cfg.no_such_key
