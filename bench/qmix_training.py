@@ -44,7 +44,8 @@ def main() -> None:
     exp = Experiment(cfg, Logger(console_logger(), None, None), None)
     runner, buffer, learner = exp.runner, exp.buffer, exp.learner
     bs = int(cfg.batch_size)
-    print(f"torch {torch.__version__}, threads {torch.get_num_threads()}, n_pistons {cfg.env_args['n_pistons']}, "
+    import os
+    print(f"load avg {os.getloadavg()[0]:.2f}; torch {torch.__version__}, threads {torch.get_num_threads()}, n_pistons {cfg.env_args['n_pistons']}, "
           f"batch {bs}, hidden {cfg.hidden_dim}, t_max {cfg.t_max}")
 
     # --- the training loop, timed piece by piece --------------------------------------------
@@ -71,9 +72,9 @@ def main() -> None:
         if not args.no_tests and runner.t_env - last_test >= cfg.test_interval:
             last_test = runner.t_env
             t5 = time.perf_counter()
-            runner.run_tests()
+            stats = runner.run_tests()
             tm["test"] += time.perf_counter() - t5
-            test_steps += int(cfg.test_nepisode) * runner.info.episode_limit  # approx (full-length)
+            test_steps += int(round(stats["test_ep_length_mean"] * int(cfg.test_nepisode)))
     wall = time.perf_counter() - t_loop
     steps = runner.t_env
     print(f"\n== whole loop: {steps} env steps, {runner.episodes} episodes, {n_upd} updates in {wall:.1f} s")
@@ -81,7 +82,7 @@ def main() -> None:
     print(f"whole-loop updates/s              {n_upd / wall:9.2f}")
     print(f"collection env steps/s (runner.run, training episodes) {steps / tm['collect']:9.1f}")
     if tm["test"]:
-        print(f"test-episode env steps/s (~)      {test_steps / tm['test']:9.1f}")
+        print(f"test-episode env steps/s          {test_steps / tm['test']:9.1f}")
     print(f"learner.train ms/update in loop   {1e3 * tm['train'] / max(n_upd, 1):9.1f}")
     for k in ("collect", "insert", "sample", "train", "test"):
         print(f"  time share {k:8s} {tm[k]:7.2f} s  {100 * tm[k] / wall:5.1f} %")

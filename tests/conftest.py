@@ -66,13 +66,23 @@ def train_in_process(cfg) -> tuple[dict, Any]:
     return result, logger
 
 
+def _env(env: Mapping[str, str] | None) -> dict[str, str]:
+    full_env = dict(os.environ)
+    full_env.update(env or {})
+    return full_env
+
+
 def run_main(args: list[str], cwd: str, env: Mapping[str, str] | None = None,
              timeout: float = 600) -> subprocess.CompletedProcess:
     """``python src/main.py *args`` with ``cwd`` as working directory."""
-    full_env = dict(os.environ)
-    full_env.update(env or {})
-    return subprocess.run([sys.executable, MAIN, *args], cwd=cwd, env=full_env, capture_output=True,
+    return subprocess.run([sys.executable, MAIN, *args], cwd=cwd, env=_env(env), capture_output=True,
                           text=True, timeout=timeout)
+
+
+def start_main(args: list[str], cwd: str, env: Mapping[str, str] | None = None) -> subprocess.Popen:
+    """As ``run_main`` but returns the running ``Popen`` (stdout/stderr piped, text)."""
+    return subprocess.Popen([sys.executable, MAIN, *args], cwd=cwd, env=_env(env), stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
 
 
 def sacred_run_dirs(results_root: str) -> list[str]:

@@ -13,7 +13,7 @@ import pytest
 from decomarl.config_loader import ConfigError, available, build_config
 from decomarl.config_view import FrozenConfig
 
-from conftest import make_cfg, run_main, sharing_key
+from conftest import make_cfg, sharing_key, start_main
 
 GROUPS = sharing_key("qmix")
 
@@ -46,16 +46,35 @@ CLI_CASES = {
 }
 
 
+@pytest.fixture(scope="module")
+def cli_results(tmp_path_factory):
+    """Run every CLI case once, a few at a time (each is mostly interpreter start-up)."""
+    procs, out = {}, {}
+    pending = list(CLI_CASES)
+    while pending or procs:
+        while pending and len(procs) < 4:
+            case = pending.pop(0)
+            argv, updates, _ = CLI_CASES[case]
+            base = tmp_path_factory.mktemp(case)
+            work = base / "cwd"
+            work.mkdir()
+            results = base / "res"
+            procs[case] = (start_main([*argv, "with", f"local_results_path={results}", *updates], cwd=str(work)),
+                           work, results)
+        case = next(iter(procs))
+        proc, work, results = procs.pop(case)
+        stdout, stderr = proc.communicate(timeout=300)
+        out[case] = (proc.returncode, stderr, work, results)
+    return out
+
+
 @pytest.mark.parametrize("case", list(CLI_CASES))
-def test_cli_error(case, tmp_path):
-    argv, updates, needles = CLI_CASES[case]
-    results = tmp_path / "res"
-    work = tmp_path / "cwd"
-    work.mkdir()
-    proc = run_main([*argv, "with", f"local_results_path={results}", *updates], cwd=str(work))
-    assert proc.returncode == 2, proc.stderr[-2000:]
-    lines = proc.stderr.strip().splitlines()
-    assert len(lines) == 1, proc.stderr
+def test_cli_error(case, cli_results):
+    _, _, needles = CLI_CASES[case]
+    returncode, stderr, work, results = cli_results[case]
+    assert returncode == 2, stderr[-2000:]
+    lines = stderr.strip().splitlines()
+    assert len(lines) == 1, stderr
     msg = lines[0]
     assert msg.startswith("decomarl: error: "), msg
     for needle in needles:
@@ -104,7 +123,7 @@ def test_layering_order_alg_over_env_over_default():
 
 @pytest.mark.parametrize("alg, env, needles", [
     ("", "pistonball", ["--config", "qmix"]),
-    ("nosuchalg", "pistonball", ["nosuchalg", "iql, qmix, vdn"]),
+    ("nosuchalg", "pistonball", ["nosuchalg", "available", "iql", "qmix", "vdn"]),
     ("qmix", "", ["--env-config", "pistonball"]),
     ("qmix", "nosuchenv", ["nosuchenv", "pistonball"]),
     ("missing/alg.yaml", "pistonball", ["missing/alg.yaml", "no such file"]),

@@ -63,8 +63,11 @@ class MultiAgentEnv:
 
     def get_avail_actions(self) -> np.ndarray:
         """(n_agents, n_actions) 0/1 array; all ones for continuous envs."""
-        info = self.get_env_info()
-        return np.ones((info.n_agents, info.n_actions), dtype=np.float32)
+        ones = getattr(self, "_all_actions", None)
+        if ones is None:
+            info = self.get_env_info()
+            ones = self._all_actions = np.ones((info.n_agents, info.n_actions), dtype=np.float32)
+        return ones.copy()
 
     def get_env_info(self) -> EnvInfo:
         raise NotImplementedError

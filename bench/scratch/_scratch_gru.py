@@ -1,7 +1,7 @@
 """Scratch: time the pieces of q_sequence's GRU call on a real batch."""
 import os, sys, time
 import torch, torch.nn.functional as F
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 from _common import full_length_batch, make_experiment
 exp = make_experiment(1)
 b = full_length_batch(exp)

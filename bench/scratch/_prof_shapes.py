@@ -2,7 +2,7 @@
 import os, sys
 import torch
 from torch.profiler import ProfilerActivity, profile
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 from _common import full_length_batch, make_experiment
 exp = make_experiment(1)
 batch = full_length_batch(exp)

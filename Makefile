@@ -1,0 +1,28 @@
+# `make run`: one real training run (QMIX, 15-piston Pistonball, 100k steps) into results/.
+# `make test`: the test suite. Both create .venv and install the project on first use.
+VENV ?= .venv
+PY := $(VENV)/bin/python
+ALG ?= qmix
+ENV ?= pistonball
+ARGS ?=
+
+.PHONY: install run test bench
+
+$(VENV)/.installed: setup.py
+	python3 -m venv $(VENV)
+	$(PY) -m pip install -q --upgrade pip
+	$(PY) -m pip install -q torch==2.13.0 'setuptools<82'
+	$(PY) -m pip install -q -e '.[test]'
+	touch $@
+
+install: $(VENV)/.installed
+
+run: install
+	$(PY) src/main.py --config=$(ALG) --env-config=$(ENV) $(if $(ARGS),with $(ARGS),)
+
+test: install
+	$(PY) -m pytest tests
+
+bench: install
+	$(PY) bench/pistonball_env.py
+	$(PY) bench/qmix_training.py

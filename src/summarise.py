@@ -1,0 +1,65 @@
+"""Summarise Sacred runs: ``python -m decomarl.summarise results/sacred/pistonball/qmix [...]``.
+
+Prints one row per run (seed, final and best test return, the first test step reaching
+``--threshold``, wall-clock) and the mean over runs of each group.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+from datetime import datetime
+from typing import Any
+
+import numpy as np
+
+
+def run_dirs(paths: list[str]) -> list[str]:
+    """Run directories (holding metrics.json) given runs or folders of runs."""
+    out = []
+    for p in paths:
+        if os.path.isfile(os.path.join(p, "metrics.json")):
+            out.append(p)
+        elif os.path.isdir(p):
+            subs = sorted((d for d in os.listdir(p) if d.isdigit()), key=int)
+            out += [os.path.join(p, d) for d in subs if os.path.isfile(os.path.join(p, d, "metrics.json"))]
+        else:
+            raise SystemExit(f"decomarl.summarise: error: {p}: no such run or folder")
+    return out
+
+
+def summarise_run(path: str, threshold: float) -> dict[str, Any]:
+    with open(os.path.join(path, "metrics.json")) as f:
+        metrics = json.load(f)
+    with open(os.path.join(path, "config.json")) as f:
+        config = json.load(f)
+    with open(os.path.join(path, "run.json")) as f:
+        run = json.load(f)
+    test = metrics.get("test_return_mean", {"steps": [], "values": []})
+    steps, values = test["steps"], test["values"]
+    reached = next((s for s, v in zip(steps, values) if v >= threshold), None)
+    wall = None
+    if run.get("start_time") and run.get("stop_time"):
+        wall = (datetime.fromisoformat(run["stop_time"]) - datetime.fromisoformat(run["start_time"])).total_seconds()
+    return {"run": path, "seed": config.get("seed"), "status": run.get("status"),
+            "final": values[-1] if values else float("nan"), "best": max(values) if values else float("nan"),
+            "first_reach": reached, "t_env": steps[-1] if steps else 0, "wall_s": wall}
+
+
+def main(argv: list[str] | None = None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("paths", nargs="+", help="run dirs or folders of runs (e.g. results/sacred/pistonball/qmix)")
+    ap.add_argument("--threshold", type=float, default=90.0, help="test return whose first reach is reported")
+    args = ap.parse_args(argv)
+    rows = [summarise_run(p, args.threshold) for p in run_dirs(args.paths)]
+    print(f"{'run':50s} {'seed':>10s} {'final':>7s} {'best':>7s} {'first>=' + str(args.threshold):>11s} {'t_env':>7s} {'wall_s':>7s}")
+    for r in rows:
+        wall = f"{r['wall_s']:.0f}" if r["wall_s"] is not None else "-"
+        print(f"{r['run'][-50:]:50s} {str(r['seed']):>10s} {r['final']:7.2f} {r['best']:7.2f} "
+              f"{str(r['first_reach'] or '-'):>11s} {r['t_env']:7d} {wall:>7s}")
+    if rows:
+        print(f"{'mean':50s} {'':>10s} {np.mean([r['final'] for r in rows]):7.2f} {np.mean([r['best'] for r in rows]):7.2f}")
+
+
+if __name__ == "__main__":
+    main()
