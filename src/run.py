@@ -95,7 +95,7 @@ class Experiment:
                     break
                 update_stats.append(self.learner.train(self.buffer.sample(int(cfg.batch_size)), runner.t_env))
                 self.n_updates += 1
-            bar.update(runner.t_env - t_before)
+            bar.update(min(runner.t_env, int(cfg.t_max)) - bar.n)
 
             if runner.t_env - last_test >= cfg.test_interval:
                 last_test = runner.t_env

@@ -44,5 +44,5 @@ def validate(cfg: Mapping[str, Any], alg_name: str = "") -> None:
 
 
 def _known(key: str, name: Any, registry: Any) -> None:
-    if name not in registry:
+    if not isinstance(name, str) or name not in registry:  # a list (e.g. mixer=[1]) is unhashable
         raise ConfigError(f"{key}: unknown {registry.kind} '{name}'; available: {', '.join(registry.names())}")

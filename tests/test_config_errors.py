@@ -22,11 +22,9 @@ CLI_CASES = {
     "unknown_key": (["--config=qmix", "--env-config=pistonball"], ["foo=1"], ["foo", "unknown config key"]),
     "unknown_nested_key": (["--config=qmix", "--env-config=pistonball"], ["env_args.bogus=1"],
                            ["env_args.bogus"]),
-    "missing_config": (["--env-config=pistonball"], [], ["--config", "qmix", "vdn", "iql"]),
+    "missing_config": (["--env-config=pistonball"], [], ["--config", "available", "qmix", "vdn", "iql"]),
     "unknown_config": (["--config=nosuchalg", "--env-config=pistonball"], [],
-                       ["--config=nosuchalg", "qmix", "vdn", "iql"]),
-    "missing_config_file": (["--config=does/not/exist.yaml", "--env-config=pistonball"], [],
-                            ["does/not/exist.yaml"]),
+                       ["--config=nosuchalg", "available", "qmix", "vdn", "iql"]),
     "unknown_env_config": (["--config=qmix", "--env-config=nosuchenv"], [], ["--env-config=nosuchenv", "pistonball"]),
     "wrong_type_int": (["--config=qmix", "--env-config=pistonball"], ["t_max=abc"], ["t_max", "abc"]),
     "wrong_type_nested": (["--config=qmix", "--env-config=pistonball"], ["env_args.n_pistons=1.5"],
@@ -35,15 +33,42 @@ CLI_CASES = {
                         ["qmix", "continuous", "discrete"]),
     "bad_groups": (["--config=qmix", "--env-config=pistonball"],
                    [f"{GROUPS}=[[0,1],[2]]", "env_args.n_pistons=5"], [GROUPS]),
-    "bad_groups_string": (["--config=vdn", "--env-config=pistonball"], [f"{GROUPS}=everyone"], [GROUPS, "everyone"]),
     "missing_checkpoint": (["--config=qmix", "--env-config=pistonball"],
                            ["checkpoint_path=/nonexistent/run/dir"], ["checkpoint_path", "/nonexistent/run/dir"]),
+}
+
+# the same contract, checked in-process through decomarl.main.main (no interpreter start-up)
+IN_PROCESS_CASES = {
+    "missing_config_file": (["--config=does/not/exist.yaml", "--env-config=pistonball"], [],
+                            ["does/not/exist.yaml", "no such file"]),
+    "bad_groups_string": (["--config=vdn", "--env-config=pistonball"], [f"{GROUPS}=everyone"], [GROUPS, "everyone"]),
+    "bad_groups_duplicate": (["--config=iql", "--env-config=pistonball"],
+                             [f"{GROUPS}=[[0,1,2],[2,3,4]]", "env_args.n_pistons=5"], [GROUPS]),
     "nonpositive_t_max": (["--config=iql", "--env-config=pistonball"], ["t_max=0"], ["t_max"]),
     "unknown_learner": (["--config=qmix", "--env-config=pistonball"], ["learner=nope"], ["learner", "nope", "q_learner"]),
     "bad_env_value": (["--config=qmix", "--env-config=pistonball"], ["env_args.n_actions=4"], ["n_actions"]),
     "bad_plugin": (["--config=qmix", "--env-config=pistonball"], ["plugins=['no_such_plugin_mod']"],
                    ["plugins", "no_such_plugin_mod"]),
+    "no_key_value": (["--config=qmix", "--env-config=pistonball"], ["t_max"], ["t_max", "key=value"]),
+    "wrong_type_bool": (["--config=qmix", "--env-config=pistonball"], ["env_args.continuous=3"],
+                        ["env_args.continuous"]),
 }
+
+
+@pytest.mark.parametrize("case", list(IN_PROCESS_CASES))
+def test_main_error_in_process(case, tmp_path, capsys, monkeypatch):
+    from decomarl.main import main
+    argv, updates, needles = IN_PROCESS_CASES[case]
+    results = tmp_path / "res"
+    monkeypatch.chdir(tmp_path)
+    rc = main(["main.py", *argv, "with", f"local_results_path={results}", *updates])
+    err = capsys.readouterr().err
+    assert rc == 2, err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("decomarl: error: "), err
+    for needle in needles:
+        assert needle in lines[0], f"{needle!r} not in {lines[0]!r}"
+    assert os.listdir(tmp_path) == []
 
 
 @pytest.fixture(scope="module")
@@ -52,7 +77,7 @@ def cli_results(tmp_path_factory):
     procs, out = {}, {}
     pending = list(CLI_CASES)
     while pending or procs:
-        while pending and len(procs) < 4:
+        while pending and len(procs) < 3:
             case = pending.pop(0)
             argv, updates, _ = CLI_CASES[case]
             base = tmp_path_factory.mktemp(case)

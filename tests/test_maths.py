@@ -356,11 +356,11 @@ def _batch(pad_reward: float = 0.0) -> EpisodeBatch:
                         terminated=terminated, truncated=truncated, filled=filled)
 
 
-def _learner(alg: str):
+def _learner(alg: str, **extra):
     from decomarl.registry import controllers, learners
     cfg = make_cfg(alg, overrides={"gamma": 0.9, "double_q": True, "hidden_dim": 16, "seed": 0,
                                    "standardise_rewards": False, sharing_key(alg): "shared",
-                                   "env_args.n_pistons": N_AGENTS})
+                                   "env_args.n_pistons": N_AGENTS, **extra})
     torch.manual_seed(0)
     mac = controllers.get(cfg.mac)(INFO, cfg)
     learner = learners.get(cfg.learner)(mac, INFO, cfg)
@@ -429,3 +429,29 @@ def test_q_learner_loss_ignores_padding(alg):
     s2 = l2.train(_batch(pad_reward=1e6), t_env=0)
     assert s1["loss"] == pytest.approx(s2["loss"], rel=1e-6)
     assert s1["target_mean"] == pytest.approx(s2["target_mean"], rel=1e-6)
+
+
+def test_soft_update_of_parameter_free_module_is_a_no_op():
+    # the VDN mixer has no parameters; a soft update of its target must not fail
+    soft_update(VDNMixer(3, 2), VDNMixer(3, 2), 0.1)
+
+
+@pytest.mark.parametrize("alg", ["qmix", "vdn", "iql"])
+@pytest.mark.parametrize("mode", ["soft", "hard"])
+def test_q_learner_target_update_modes(alg, mode):
+    learner, _ = _learner(alg, target_update_mode=mode, target_tau=0.25, target_update_interval=2)
+    target_before = {k: v.clone() for k, v in learner.target_mac.state_dict().items()}
+    learner.train(_batch(), t_env=0)
+    online = learner.mac.state_dict()
+    target = learner.target_mac.state_dict()
+    moved = [k for k in target if not torch.equal(online[k], target_before[k])]
+    assert moved  # the update changed the online weights
+    for k in moved:
+        if mode == "soft":  # polyak step towards the new online weights
+            torch.testing.assert_close(target[k], 0.75 * target_before[k] + 0.25 * online[k])
+        else:  # hard: untouched until update 2, then a copy
+            assert torch.equal(target[k], target_before[k])
+    if mode == "hard":
+        learner.train(_batch(), t_env=0)
+        for k, v in learner.mac.state_dict().items():
+            assert torch.equal(learner.target_mac.state_dict()[k], v)

@@ -22,7 +22,8 @@ def masked_mse(pred: torch.Tensor, target: torch.Tensor, mask: torch.Tensor) -> 
 def soft_update(target: nn.Module, online: nn.Module, tau: float) -> None:
     """target ← (1 − τ)·target + τ·online, fused over all parameters."""
     t_params = list(target.parameters())
-    torch._foreach_lerp_(t_params, list(online.parameters()), tau)
+    if t_params:  # a parameter-free module (the VDN mixer) has nothing to update; _foreach_ rejects []
+        torch._foreach_lerp_(t_params, list(online.parameters()), tau)
 
 
 @torch.no_grad()

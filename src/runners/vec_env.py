@@ -94,6 +94,7 @@ class SubprocVecEnv:
         try:
             status, data = remote.recv()
         except EOFError:
+            proc.join(timeout=1)  # reap it, so that the exit code is known
             raise EnvWorkerError(f"env worker {i} died (exit code {proc.exitcode})") from None
         if status == "error":
             last = data.strip().splitlines()[-1]
@@ -105,6 +106,7 @@ class SubprocVecEnv:
             try:
                 self.remotes[i].send((cmd, a))
             except (BrokenPipeError, OSError):
+                self.procs[i].join(timeout=1)
                 raise EnvWorkerError(f"env worker {i} died (exit code {self.procs[i].exitcode})") from None
         return [self._recv(i) for i in ids]
 

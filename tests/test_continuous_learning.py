@@ -1,0 +1,117 @@
+"""Short learning runs that can fail, each against a random-policy baseline measured in the test.
+
+The baseline is a uniform-random policy in the action Box, run on the same test seeds
+(``test_seed`` .. ``test_seed + test_nepisode - 1``) as the learned policy's final test; it is
+measured ``RANDOM_REPEATS`` times with different random streams and the *best* repeat is used.
+
+Measured on this machine (2 loaded cores, CPU, torch 1 thread); every run is deterministic for
+its seed, so the fixed seeds below pass reliably, but these tiny budgets are not robust across
+seeds (numbers below), so the tests pin the seed rather than claim more:
+
+* Continuous Pistonball, 5 pistons, 10 test episodes (seeds 1000000..1000009):
+  random policy 30.7 / 29.8 / 54.1 (three random streams; 5-episode means ranged -27..56);
+  the untrained actor of seed 2: 39.3.
+  - JAD3, t_max 1500, seed 2: final test 96.8 (81.7 at 500 steps, 97.1 at 1000); ~14 s.
+    Seeds 1..5 with t_max 2500: final 54.5, 97.0, 42.5, 32.8, 97.2 (seed 1 reached 95.6 at 1k
+    then fell back; seed 4 sat at the saturated-actor value 32.8).
+  - FACMAC, t_max 1500, seed 2: final test 95.4; ~9 s. Seeds 1..5 with t_max 2500: final 32.8,
+    97.7, 11.6, 78.8, 61.8 (worse than JAD3, as in the thesis).
+* ManyAgent Swimmer 2x2 through the single-agent view, 200-step episodes, 3 test episodes:
+  random policy -13.1 / 0.6 / -7.1 / -7.4 / -7.1 (five streams); zero action -0.6.
+  - TD3 (64 units instead of 256 to fit the time budget), t_max 6000, one update per step,
+    seed 2: final test 28.6 (-11.4 untrained, 31.3 at 2k); ~30 s. Seeds 1, 3, 4: 15.6, 38.1, 30.7.
+    With the default 256 units, seed 1 reached 19.4 at 4k steps (46 s).
+"""
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pytest
+import torch
+
+from decomarl.registry import runners
+
+from conftest import QUIET, make_cfg, train_in_process
+
+RANDOM_REPEATS = 3
+
+
+class UniformRandomController:
+    """Uniform random actions in the Box, train or test mode alike."""
+
+    def __init__(self, info, seed: int) -> None:
+        self.low = torch.tensor(info.action_low, dtype=torch.float32)
+        self.high = torch.tensor(info.action_high, dtype=torch.float32)
+        self.n_actions = info.n_actions
+        self.generator = torch.Generator().manual_seed(seed)
+
+    def select_actions(self, obs, avail, t_env, test_mode):
+        u = torch.rand((*obs.shape[:-1], self.n_actions), generator=self.generator)
+        return self.low + u * (self.high - self.low)
+
+
+def random_baseline(cfg, repeats: int = RANDOM_REPEATS) -> list[dict[str, float]]:
+    """Test-phase stats of a uniform random policy on the run's test seeds, per random stream."""
+    runner = runners.get(cfg.runner)(cfg)
+    try:
+        out = []
+        for k in range(repeats):
+            runner.setup(UniformRandomController(runner.info, seed=k))
+            out.append(runner.run_tests())
+        return out
+    finally:
+        runner.close()
+
+
+def train(cfg) -> tuple[dict, list[tuple[int, float]], float]:
+    t0 = time.time()
+    result, logger = train_in_process(cfg)
+    return result, logger.recent["test_return_mean"], time.time() - t0
+
+
+PISTONBALL = {
+    # alg: (seed, t_max); see the module docstring for the numbers behind these choices
+    "jad3": (2, 1500),
+    "facmac": (2, 1500),
+}
+
+
+@pytest.mark.parametrize("alg", list(PISTONBALL))
+def test_learns_continuous_pistonball_5(alg):
+    seed, t_max = PISTONBALL[alg]
+    cfg = make_cfg(alg, "pistonball_continuous", {
+        **QUIET, "save_model": False, "seed": seed, "env_args.n_pistons": 5, "t_max": t_max,
+        "test_interval": 500, "log_interval": 10**6, "test_nepisode": 10, "batch_size_run": 1})
+    rand = random_baseline(cfg)
+    rand_best = max(r["test_return_mean"] for r in rand)
+    rand_len = min(r["test_ep_length_mean"] for r in rand)
+    result, curve, wall = train(cfg)
+    final = result["test_return_mean"]
+    msg = (f"{alg}: final test return {final:.1f} (curve {[(t, round(v, 1)) for t, v in curve]}, {wall:.0f} s); "
+           f"random {[round(r['test_return_mean'], 1) for r in rand]}")
+    print(msg)
+    # near the optimum (~97 on 5 pistons) and far above the best random stream (~54)
+    assert final >= max(85.0, rand_best + 25.0), msg
+    # the ball reaches the wall fast in (nearly) every test episode: random policies take 64-121 cycles
+    assert result["test_ep_length_mean"] <= min(30.0, rand_len / 2), msg
+    assert result["t_env"] >= t_max
+
+
+def test_td3_learns_single_agent_swimmer_2x2():
+    cfg = make_cfg("td3", "swimmer", {
+        **QUIET, "save_model": False, "seed": 2, "env_args.max_episode_steps": 200, "t_max": 6000,
+        "test_interval": 2000, "log_interval": 10**6, "test_nepisode": 3, "batch_size_run": 1,
+        "updates_per_round": 0, "buffer_size": 50000, "actor_hidden_dim": 64, "critic_hidden_dim": 64})
+    assert cfg.single_agent_view
+    rand = random_baseline(cfg, repeats=5)
+    rand_best = max(r["test_return_mean"] for r in rand)
+    result, curve, wall = train(cfg)
+    final = result["test_return_mean"]
+    msg = (f"td3: final test return {final:.1f} (curve {[(t, round(v, 1)) for t, v in curve]}, {wall:.0f} s); "
+           f"random {[round(r['test_return_mean'], 1) for r in rand]}")
+    print(msg)
+    assert np.isfinite(final)
+    # clearly forward: random streams score -13..+1 over 200 steps
+    assert final >= max(15.0, rand_best + 15.0), msg
+    assert final > curve[0][1] + 15.0, msg  # and well above the untrained actor
