@@ -76,6 +76,8 @@ def load_components(plugins: Iterable[str] = ()) -> None:
         importlib.import_module(f"{__package__}.{pkg}")
     for ep in metadata.entry_points(group=ENTRY_POINT_GROUP):
         ep.load()
+    if isinstance(plugins, str):  # `with plugins=my_pkg` (the config check lets a list key hold one name)
+        plugins = [plugins]
     for module in plugins:
         try:
             importlib.import_module(module)

@@ -49,6 +49,7 @@ IN_PROCESS_CASES = {
     "bad_env_value": (["--config=qmix", "--env-config=pistonball"], ["env_args.n_actions=4"], ["n_actions"]),
     "bad_plugin": (["--config=qmix", "--env-config=pistonball"], ["plugins=['no_such_plugin_mod']"],
                    ["plugins", "no_such_plugin_mod"]),
+    "list_as_component_name": (["--config=qmix", "--env-config=pistonball"], ["mixer=[1]"], ["mixer"]),
     "no_key_value": (["--config=qmix", "--env-config=pistonball"], ["t_max"], ["t_max", "key=value"]),
     "wrong_type_bool": (["--config=qmix", "--env-config=pistonball"], ["env_args.continuous=3"],
                         ["env_args.continuous"]),
@@ -183,6 +184,8 @@ def _validate(alg, **overrides):
     ("qmix", {"batch_size": -1}, "batch_size"),
     ("qmix", {"mixer": "nosuchmixer"}, "nosuchmixer"),
     ("qmix", {"learner": "nope"}, "nope"),
+    ("qmix", {"mixer": [1]}, "mixer"),      # a list where a component name belongs
+    ("qmix", {"agent": ["rnn"]}, "agent"),
     ("qmix", {"target_update_mode": "sometimes"}, "target_update_mode"),
 ])
 def test_validate_rejects(alg, overrides, needle):

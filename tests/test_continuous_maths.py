@@ -79,16 +79,17 @@ class TableCritic(nn.Module):
 
 
 class WeightedSumMixer(nn.Module):
-    """Q_tot = Σ_a w_a Q_a (a known, linear 'mixer'); records the states it is given."""
+    """Q_tot_k = Σ_a w_ka Q_ka for each approximation k (a known, linear batched 'mixer');
+    ``(B, K, N)`` -> ``(B, K)`` like the learners' mixers; records the states it is given."""
 
-    def __init__(self, w: torch.Tensor) -> None:
+    def __init__(self, *w: torch.Tensor) -> None:
         super().__init__()
-        self.w = w
+        self.w = torch.stack(w)  # (K, N)
         self.states: list[torch.Tensor] = []
 
     def forward(self, q, state):
         self.states.append(state.detach().clone())
-        return (q * self.w).sum(-1, keepdim=True)
+        return (q * self.w).sum(-1)
 
 
 def capture_policy_output(mac, monkeypatch):
@@ -119,7 +120,7 @@ def test_jad3_target_is_min_over_the_two_mixed_target_values(mixer):
     w1, w2 = torch.tensor([1.0, 2.0, 0.5]), torch.tensor([0.3, 1.0, 3.0])
     learner.target_critic = TableCritic(table)
     if mixer:
-        learner.target_mixers = nn.ModuleList([WeightedSumMixer(w1), WeightedSumMixer(w2)])
+        learner.target_mixer = WeightedSumMixer(w1, w2)
 
     y = learner.critic_target(batch, t_env=0)
 
@@ -132,8 +133,7 @@ def test_jad3_target_is_min_over_the_two_mixed_target_values(mixer):
         wrong += [r + gamma * nt * q_tot[:, k] for k in (0, 1)] + [r + gamma * nt * q_tot.mean(1)]
         assert y.shape == (B,)
         # the mixers saw the next state
-        for m in learner.target_mixers:
-            torch.testing.assert_close(m.states[-1], batch.next_state)
+        torch.testing.assert_close(learner.target_mixer.states[-1], batch.next_state)
     else:
         expected = r[:, None] + gamma * nt[:, None] * table.min(dim=1).values  # y_a per agent
         wrong = [r[:, None] + gamma * nt[:, None] * table[:, k] for k in (0, 1)]
@@ -218,17 +218,17 @@ def test_actor_and_targets_step_every_policy_delay_critic_updates(alg, delay):
     info = INFO3 if alg == "jad3" else EnvInfo(1, 3, 3, 10, "continuous", 3, (-1.0,) * 3, (1.0,) * 3)
     cfg, mac, learner = build(alg, {"policy_delay": delay, "actor_hidden_dim": 16, "critic_hidden_dim": 16},
                               info=info)
-    targets = [learner.target_mac, learner.target_critic] + ([learner.target_mixers] if learner.mixers else [])
+    targets = [learner.target_mac, learner.target_critic] + ([learner.target_mixer] if learner.mixer else [])
     n = 3 * delay + 1
     for k in range(1, n + 1):
         before_actor, before_critic = snapshot(mac), snapshot(learner.critic)
-        before_mix = snapshot(learner.mixers) if learner.mixers else []
+        before_mix = snapshot(learner.mixer) if learner.mixer else []
         before_targets = [snapshot(t) for t in targets]
         stats = learner.train(make_batch(info, seed=k), t_env=10 * k)
         due = k % delay == 0
         assert not same(learner.critic, before_critic), f"update {k}: critic did not step"
-        if learner.mixers:
-            assert not same(learner.mixers, before_mix), f"update {k}: mixer did not step"
+        if learner.mixer:
+            assert not same(learner.mixer, before_mix), f"update {k}: mixer did not step"
         assert same(mac, before_actor) != due, f"update {k}: actor {'not ' * due}stepped (delay {delay})"
         for t, b in zip(targets, before_targets):
             assert same(t, b) != due, f"update {k}: target {type(t).__name__} {'not ' * due}updated"
@@ -247,7 +247,7 @@ def test_actor_objective_uses_min_over_approximations(actor_update, actor_min):
     table, coef = 2 * torch.randn(B, 2, N, generator=g), torch.randn(2, N, generator=g)
     w1, w2 = torch.tensor([1.0, 0.2, 2.0]), torch.tensor([0.5, 3.0, 1.0])
     learner.critic = TableCritic(table, coef)
-    learner.mixers = nn.ModuleList([WeightedSumMixer(w1), WeightedSumMixer(w2)])
+    learner.mixer = WeightedSumMixer(w1, w2)
 
     obj = learner.actor_objective(batch)
 
@@ -276,7 +276,7 @@ def test_actor_step_changes_no_critic_or_mixer_weight(actor_update):
     cfg, mac, learner = build("jad3", {"actor_update": actor_update})
     batch = make_batch(seed=7)
     learner.train(make_batch(seed=8), 0)  # critics now have grads and optimiser state
-    nets = [learner.critic, learner.mixers, learner.target_critic, learner.target_mixers]
+    nets = [learner.critic, learner.mixer, learner.target_critic, learner.target_mixer]
     before = [snapshot(m) for m in nets]
     grads = [p.grad.clone() for p in learner.critic_params]
     actor_before = snapshot(mac)
@@ -325,7 +325,7 @@ def test_facmac_actor_gradient_flows_through_q_tot_with_every_policy_action(monk
     learner.train(batch, 0)
     (pi,), (pi_grad,) = captured, grads
     u = pi.detach().clone().requires_grad_(True)
-    q_tot = learner.mix(learner.mixers, learner.q_agents(learner.critic, batch.obs, u), batch.state)[:, 0]
+    q_tot = learner.mix(learner.mixer, learner.q_agents(learner.critic, batch.obs, u), batch.state)[:, 0]
     (g,) = torch.autograd.grad(-q_tot.mean(), u)
     torch.testing.assert_close(pi_grad, g)
     assert (g.abs().sum(dim=(0, 2)) > 0).all()  # every agent's action gets a gradient

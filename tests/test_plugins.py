@@ -105,7 +105,8 @@ def test_plugin_learner_unknown_without_plugins_key(tmp_path):
     assert not results.exists()
 
 
-def test_load_components_imports_named_plugin_in_process(tmp_path, monkeypatch):
+@pytest.mark.parametrize("as_list", [True, False], ids=["list", "single_name"])
+def test_load_components_imports_named_plugin_in_process(tmp_path, monkeypatch, as_list):
     pkg = tmp_path / "my_mixer_plugin"
     pkg.mkdir()
     (pkg / "__init__.py").write_text(textwrap.dedent('''
@@ -124,7 +125,7 @@ def test_load_components_imports_named_plugin_in_process(tmp_path, monkeypatch):
     monkeypatch.delitem(sys.modules, "my_mixer_plugin", raising=False)
     assert "tests_max_mixer" not in mixers
     try:
-        load_components(["my_mixer_plugin"])
+        load_components(["my_mixer_plugin"] if as_list else "my_mixer_plugin")  # `with plugins=my_mixer_plugin`
         assert "tests_max_mixer" in mixers
         out = mixers.get("tests_max_mixer")(3, 2)(torch.tensor([[1.0, 5.0, 2.0]]), torch.zeros(1, 2))
         assert out.tolist() == [[5.0]]

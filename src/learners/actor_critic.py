@@ -1,7 +1,8 @@
 """What FACMAC, JAD3, continuous IQL and TD3 share: actors, per-agent critics, mixers, targets.
 
 ``n_approx`` complete critic+mixer approximations are kept (JAD3/TD3: 2). The critic computes
-every approximation of every Q_a in one batched forward: ``(B, n_approx, N)``.
+every approximation of every Q_a in one batched forward, ``(B, n_approx, N)``, and the mixer
+mixes every approximation with its own weights in one batched forward, ``(B, n_approx)``.
 """
 from __future__ import annotations
 
@@ -32,14 +33,13 @@ class ActorCriticLearner:
         groups = AgentGroups(cfg.critic_groups, n, "critic_groups")
         self.critic = critics.get(cfg.critic)(critic_in, info.n_actions, groups, hidden_dim=cfg.critic_hidden_dim,
                                               copies=self.n_approx)
-        self.mixers = None
+        self.mixer = None
         if cfg.mixer:
-            self.mixers = nn.ModuleList([mixers.get(cfg.mixer)(n, info.state_shape, **dict(cfg.mixer_args))
-                                         for _ in range(self.n_approx)])
+            self.mixer = mixers.get(cfg.mixer)(n, info.state_shape, copies=self.n_approx, **dict(cfg.mixer_args))
         self.target_critic = copy.deepcopy(self.critic)
-        self.target_mixers = copy.deepcopy(self.mixers)
+        self.target_mixer = copy.deepcopy(self.mixer)
         self.actor_params = list(mac.parameters())
-        self.critic_params = list(self.critic.parameters()) + (list(self.mixers.parameters()) if self.mixers else [])
+        self.critic_params = list(self.critic.parameters()) + (list(self.mixer.parameters()) if self.mixer else [])
         self.actor_optimiser = torch.optim.Adam(self.actor_params, lr=cfg.actor_lr)
         self.critic_optimiser = torch.optim.Adam(self.critic_params, lr=cfg.critic_lr)
         self.n_updates = 0
@@ -49,11 +49,11 @@ class ActorCriticLearner:
         """Q_a(o_a, u_a) of every approximation: ``(B, n_approx, N)``."""
         return critic(add_agent_id(obs, self.info.n_agents) if self.cfg.obs_agent_id else obs, actions)
 
-    def mix(self, mixer_list: nn.ModuleList | None, q_agents: torch.Tensor, state: torch.Tensor) -> torch.Tensor:
+    def mix(self, mixer: nn.Module | None, q_agents: torch.Tensor, state: torch.Tensor) -> torch.Tensor:
         """Q_tot of every approximation ``(B, n_approx)``; without a mixer the Q_a stay ``(B, n_approx, N)``."""
-        if mixer_list is None:
+        if mixer is None:
             return q_agents
-        return torch.cat([m(q_agents[:, k], state) for k, m in enumerate(mixer_list)], dim=-1)
+        return mixer(q_agents if self.n_approx > 1 else q_agents[:, 0], state)
 
     def bootstrap(self, batch: TransitionBatch, next_q: torch.Tensor) -> torch.Tensor:
         """r + γ (1 − terminated) · next_q, broadcast over the trailing axes of ``next_q``."""
@@ -76,16 +76,16 @@ class ActorCriticLearner:
         tau = self.cfg.target_tau
         soft_update(self.target_mac, self.mac, tau)
         soft_update(self.target_critic, self.critic, tau)
-        if self.mixers is not None:
-            soft_update(self.target_mixers, self.mixers, tau)
+        if self.mixer is not None:
+            soft_update(self.target_mixer, self.mixer, tau)
 
     # --- checkpoints -------------------------------------------------------------------------
     def _modules(self) -> dict[str, Any]:
         mods = {"mac": self.mac, "target_mac": self.target_mac, "critic": self.critic,
                 "target_critic": self.target_critic, "actor_optimiser": self.actor_optimiser,
                 "critic_optimiser": self.critic_optimiser}
-        if self.mixers is not None:
-            mods.update(mixers=self.mixers, target_mixers=self.target_mixers)
+        if self.mixer is not None:
+            mods.update(mixer=self.mixer, target_mixer=self.target_mixer)
         return mods
 
     def state_dict(self) -> dict:

@@ -20,15 +20,15 @@ class FACMACLearner(ActorCriticLearner):
         # critic and mixer, eq. 46
         with torch.no_grad():
             next_actions = self.target_mac(batch.next_obs)
-            next_q = self.mix(self.target_mixers, self.q_agents(self.target_critic, batch.next_obs, next_actions),
+            next_q = self.mix(self.target_mixer, self.q_agents(self.target_critic, batch.next_obs, next_actions),
                               batch.next_state)[:, 0]
             y = self.bootstrap(batch, next_q)
-        q = self.mix(self.mixers, self.q_agents(self.critic, batch.obs, batch.actions), batch.state)[:, 0]
+        q = self.mix(self.mixer, self.q_agents(self.critic, batch.obs, batch.actions), batch.state)[:, 0]
         critic_loss = F.mse_loss(q, y)
         critic_norm = self.critic_step(critic_loss)
 
         # actors, eq. 47: maximise Q_tot with all actions from the current policies
-        q_pi = self.mix(self.mixers, self.q_agents(self.critic, batch.obs, self.mac(batch.obs)), batch.state)[:, 0]
+        q_pi = self.mix(self.mixer, self.q_agents(self.critic, batch.obs, self.mac(batch.obs)), batch.state)[:, 0]
         actor_loss = -q_pi.mean()
         actor_norm = self.actor_step(actor_loss)
 

@@ -49,7 +49,7 @@ class JAD3Learner(ActorCriticLearner):
             pi_next = self.target_mac(batch.next_obs)
             xi = target_policy_noise(pi_next, self.target_sigma(t_env), self.cfg.target_noise_clip, self.generator)
             next_actions = self.mac.clip(pi_next + xi)
-            next_q = self.mix(self.target_mixers, self.q_agents(self.target_critic, batch.next_obs, next_actions),
+            next_q = self.mix(self.target_mixer, self.q_agents(self.target_critic, batch.next_obs, next_actions),
                               batch.next_state)  # (B, 2[, N])
             return self.bootstrap(batch, next_q.min(dim=1).values)
 
@@ -57,12 +57,12 @@ class JAD3Learner(ActorCriticLearner):
         """eq. 54: min over approximations of Q_a (individual) or Q_tot (joint) at π(τ)."""
         q = self.q_agents(self.critic, batch.obs, self.mac(batch.obs))  # (B, 2, N)
         if self.cfg.actor_update == "joint":
-            q = self.mix(self.mixers, q, batch.state)  # (B, 2)
+            q = self.mix(self.mixer, q, batch.state)  # (B, 2)
         return q.min(dim=1).values if self.cfg.actor_min else q[:, 0]
 
     def train(self, batch: TransitionBatch, t_env: int) -> dict[str, float]:
         y = self.critic_target(batch, t_env)
-        q = self.mix(self.mixers, self.q_agents(self.critic, batch.obs, batch.actions), batch.state)  # (B, 2[, N])
+        q = self.mix(self.mixer, self.q_agents(self.critic, batch.obs, batch.actions), batch.state)  # (B, 2[, N])
         critic_loss = F.mse_loss(q[:, 0], y) + F.mse_loss(q[:, 1], y)  # both approximations, one target
         critic_norm = self.critic_step(critic_loss)
         self.n_critic_updates += 1

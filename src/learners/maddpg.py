@@ -35,7 +35,7 @@ class MADDPGLearner(ActorCriticLearner):
         self.critic = critics.get(cfg.critic)(info.state_shape, info.n_agents * info.n_actions,
                                               hidden_dim=cfg.critic_hidden_dim)
         self.target_critic = copy.deepcopy(self.critic)
-        self.mixers = self.target_mixers = None
+        self.mixer = self.target_mixer = None
         self.actor_params = list(mac.parameters())
         self.critic_params = list(self.critic.parameters())
         self.actor_optimiser = torch.optim.Adam(self.actor_params, lr=cfg.actor_lr)

@@ -1,7 +1,9 @@
 """QMIX mixer: a two-layer net whose weights come from hypernetworks of the state.
 
 Q_tot = W2ᵀ · elu(W1ᵀ · Q + b1) + b2, with W1, W2 = |hyper(s)| so that ∂Q_tot/∂Q_a ≥ 0 (eq. 42).
-``monotonic=False`` drops the abs, as FACMAC allows.
+``monotonic=False`` drops the abs, as FACMAC allows. ``copies`` independent mixers (JAD3's two
+approximations) run as one batched computation: every hypernetwork layer is a grouped layer
+with one weight set per copy.
 """
 from __future__ import annotations
 
@@ -10,37 +12,51 @@ import torch.nn as nn
 import torch.nn.functional as F
 
 from ...registry import mixers
+from ..grouped import GroupedLinear
+from ..grouping import AgentGroups
 
 
-def _hypernet(state_dim: int, out: int, layers: int, hidden: int) -> nn.Module:
-    if layers == 1:
-        return nn.Linear(state_dim, out)
-    if layers == 2:
-        return nn.Sequential(nn.Linear(state_dim, hidden), nn.ReLU(), nn.Linear(hidden, out))
-    raise ValueError(f"hypernet_layers: must be 1 or 2, got {layers}")
+class _Hypernet(nn.Module):
+    """state -> ``out`` values per copy: one linear layer, or two with a ReLU between."""
+
+    def __init__(self, state_dim: int, out: int, layers: int, hidden: int, copies: AgentGroups) -> None:
+        super().__init__()
+        if layers not in (1, 2):
+            raise ValueError(f"hypernet_layers: must be 1 or 2, got {layers}")
+        dims = [state_dim, out] if layers == 1 else [state_dim, hidden, out]
+        self.layers = nn.ModuleList(GroupedLinear(i, o, copies) for i, o in zip(dims[:-1], dims[1:]))
+
+    def forward(self, s: torch.Tensor) -> torch.Tensor:
+        x = s
+        for i, layer in enumerate(self.layers):
+            x = layer(x) if i == 0 else layer(F.relu(x))
+        return x
 
 
 @mixers.register("qmix")
 class QMixer(nn.Module):
-    def __init__(self, n_agents: int, state_dim: int, mixing_embed_dim: int = 32,
-                 hypernet_layers: int = 1, hypernet_embed: int = 64, monotonic: bool = True) -> None:
+    """``forward(agent_qs, states)``: with one copy ``(..., N)`` -> ``(..., 1)``; with K copies
+    ``(..., K, N)`` -> ``(..., K)``; ``states`` is ``(..., S)`` either way."""
+
+    def __init__(self, n_agents: int, state_dim: int, mixing_embed_dim: int = 32, hypernet_layers: int = 1,
+                 hypernet_embed: int = 64, monotonic: bool = True, copies: int = 1) -> None:
         super().__init__()
-        self.n_agents, self.embed_dim, self.monotonic = n_agents, mixing_embed_dim, monotonic
-        self.hyper_w1 = _hypernet(state_dim, mixing_embed_dim * n_agents, hypernet_layers, hypernet_embed)
-        self.hyper_w2 = _hypernet(state_dim, mixing_embed_dim, hypernet_layers, hypernet_embed)
-        self.hyper_b1 = nn.Linear(state_dim, mixing_embed_dim)
-        self.hyper_b2 = nn.Sequential(nn.Linear(state_dim, mixing_embed_dim), nn.ReLU(),
-                                      nn.Linear(mixing_embed_dim, 1))
+        self.n_agents, self.embed_dim, self.monotonic, self.copies = n_agents, mixing_embed_dim, monotonic, copies
+        per_copy = AgentGroups("individual", copies)
+        self.hyper_w1 = _Hypernet(state_dim, mixing_embed_dim * n_agents, hypernet_layers, hypernet_embed, per_copy)
+        self.hyper_w2 = _Hypernet(state_dim, mixing_embed_dim, hypernet_layers, hypernet_embed, per_copy)
+        self.hyper_b1 = _Hypernet(state_dim, mixing_embed_dim, 1, 0, per_copy)
+        self.hyper_b2 = _Hypernet(state_dim, 1, 2, mixing_embed_dim, per_copy)
 
     def forward(self, agent_qs: torch.Tensor, states: torch.Tensor) -> torch.Tensor:
-        """``agent_qs (..., N)``, ``states (..., S)`` -> ``Q_tot (..., 1)``."""
-        lead = agent_qs.shape[:-1]
-        qs = agent_qs.reshape(-1, 1, self.n_agents)
-        s = states.reshape(-1, states.shape[-1])
-        w1 = self.hyper_w1(s).view(-1, self.n_agents, self.embed_dim)
-        w2 = self.hyper_w2(s).view(-1, self.embed_dim, 1)
+        K, N, E = self.copies, self.n_agents, self.embed_dim
+        qs = agent_qs.unsqueeze(-2) if K == 1 else agent_qs  # (..., K, N)
+        lead = qs.shape[:-2]
+        s = states.reshape(-1, 1, states.shape[-1]).expand(-1, K, -1)  # (M, K, S)
+        w1 = self.hyper_w1(s).reshape(-1, N, E)  # (M·K, N, E)
+        w2 = self.hyper_w2(s).reshape(-1, E, 1)
         if self.monotonic:
             w1, w2 = w1.abs(), w2.abs()
-        hidden = F.elu(torch.bmm(qs, w1) + self.hyper_b1(s).unsqueeze(1))
-        q_tot = torch.bmm(hidden, w2) + self.hyper_b2(s).unsqueeze(1)
-        return q_tot.view(*lead, 1)
+        hidden = F.elu(torch.bmm(qs.reshape(-1, 1, N), w1) + self.hyper_b1(s).reshape(-1, 1, E))
+        q_tot = torch.bmm(hidden, w2).view(-1, K) + self.hyper_b2(s).reshape(-1, K)
+        return q_tot.view(*lead, K)

@@ -9,9 +9,11 @@ from ...registry import mixers
 
 @mixers.register("vdn")
 class VDNMixer(nn.Module):
-    def __init__(self, n_agents: int, state_dim: int, **_: object) -> None:
+    """With one copy ``(..., N)`` -> ``(..., 1)``; with K copies ``(..., K, N)`` -> ``(..., K)``."""
+
+    def __init__(self, n_agents: int, state_dim: int, copies: int = 1, **_: object) -> None:
         super().__init__()
+        self.copies = copies
 
     def forward(self, agent_qs: torch.Tensor, states: torch.Tensor) -> torch.Tensor:
-        """``agent_qs (..., N)`` -> ``(..., 1)``."""
-        return agent_qs.sum(dim=-1, keepdim=True)
+        return agent_qs.sum(dim=-1, keepdim=self.copies == 1)
