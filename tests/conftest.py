@@ -14,8 +14,6 @@ import subprocess
 import sys
 from typing import Any, Mapping
 
-import pytest
-
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 MAIN = os.path.join(ROOT, "src", "main.py")
 
@@ -111,7 +109,3 @@ def assert_completed(proc: subprocess.CompletedProcess, run_dir: str | None = No
     if run_dir is not None:
         assert read_run(run_dir)["status"] == "COMPLETED", msg
 
-
-@pytest.fixture(scope="session")
-def components():
-    _components()

@@ -21,8 +21,8 @@ class AgentGroups:
         elif isinstance(spec, (list, tuple)) and all(isinstance(g, (list, tuple)) for g in spec):
             groups = [[int(a) for a in g] for g in spec]
             flat = sorted(a for g in groups for a in g)
-            if flat != list(range(n_agents)):
-                raise ValueError(f"{key}: groups {spec} must cover agents 0..{n_agents - 1} exactly once")
+            if flat != list(range(n_agents)) or any(not g for g in groups):
+                raise ValueError(f"{key}: groups {spec} must be non-empty and cover agents 0..{n_agents - 1} exactly once")
         else:
             raise ValueError(f"{key}: expected 'shared', 'individual' or a list of agent-index lists, got {spec!r}")
         self.groups = groups
