@@ -26,16 +26,6 @@ def _components():
     load_components()
 
 
-def sharing_key(alg: str = "qmix") -> str:
-    """The config key naming which agents share weights ("agent_groups", formerly "agent_sharing")."""
-    from decomarl.config_loader import load_layers
-    layers = load_layers(alg, "pistonball")
-    for key in ("agent_groups", "agent_sharing"):
-        if key in layers:
-            return key
-    raise AssertionError(f"no agent sharing key in the {alg} config")
-
-
 def make_cfg(alg: str = "qmix", env: str = "pistonball", overrides: Mapping[str, Any] | None = None,
              **kw: Any):
     """``FrozenConfig`` of ``build_config(alg, env, overrides)`` (after loading the registries)."""

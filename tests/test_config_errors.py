@@ -13,9 +13,9 @@ import pytest
 from decomarl.config_loader import ConfigError, available, build_config
 from decomarl.config_view import FrozenConfig
 
-from conftest import make_cfg, sharing_key, start_main
+from conftest import make_cfg, start_main
 
-GROUPS = sharing_key("qmix")
+GROUPS = "agent_groups"
 
 # id -> (argv before "with", "with" updates, substrings the one-line message must contain)
 CLI_CASES = {

@@ -10,7 +10,6 @@ ObsHistory features and the SingleAgentView.
 """
 from __future__ import annotations
 
-import itertools
 
 import numpy as np
 import pytest
@@ -28,7 +27,6 @@ from decomarl.modules.actors.mlp_actor import MLPActor
 from decomarl.modules.critics.agent_critic import AgentCritic
 from decomarl.modules.grouping import AgentGroups
 from decomarl.registry import controllers, learners, runners
-from decomarl.utils.schedules import LinearSchedule
 
 from conftest import QUIET, make_cfg
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 import torch
 
-from conftest import make_cfg, sharing_key
+from conftest import make_cfg
 
 
 def _setup(alg: str, **overrides):
@@ -27,7 +27,7 @@ def _first(x):
 @pytest.mark.parametrize("obs_agent_id", [False, True])
 @pytest.mark.parametrize("groups", ["shared", [[0, 3], [1, 2]]])
 def test_training_q_equals_acting_q(alg, obs_agent_id, groups, monkeypatch):
-    cfg, runner, mac, buffer = _setup(alg, obs_agent_id=obs_agent_id, **{sharing_key(alg): groups,
+    cfg, runner, mac, buffer = _setup(alg, obs_agent_id=obs_agent_id, **{"agent_groups": groups,
                                                                            "env_args.max_cycles": 30})
     with torch.no_grad():  # break the zero-init symmetry a little so the check is sharp
         for p in mac.agent.parameters():

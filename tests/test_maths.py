@@ -20,7 +20,7 @@ from decomarl.modules.mixers.qmix import QMixer
 from decomarl.modules.mixers.vdn import VDNMixer
 from decomarl.utils.schedules import LinearSchedule
 
-from conftest import make_cfg, sharing_key
+from conftest import make_cfg
 
 GROUP_SPECS = {
     "shared": ("shared", [0, 0, 0, 0, 0]),
@@ -359,7 +359,7 @@ def _batch(pad_reward: float = 0.0) -> EpisodeBatch:
 def _learner(alg: str, **extra):
     from decomarl.registry import controllers, learners
     cfg = make_cfg(alg, overrides={"gamma": 0.9, "double_q": True, "hidden_dim": 16, "seed": 0,
-                                   "standardise_rewards": False, sharing_key(alg): "shared",
+                                   "standardise_rewards": False, "agent_groups": "shared",
                                    "env_args.n_pistons": N_AGENTS, **extra})
     torch.manual_seed(0)
     mac = controllers.get(cfg.mac)(INFO, cfg)

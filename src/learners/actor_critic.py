@@ -28,14 +28,7 @@ class ActorCriticLearner:
     def __init__(self, mac: Any, info: EnvInfo, cfg: Any) -> None:
         self.mac, self.cfg, self.info = mac, cfg, info
         self.target_mac = copy.deepcopy(mac)
-        n = info.n_agents
-        critic_in = mac.input_dim + n * bool(cfg.obs_agent_id)
-        groups = AgentGroups(cfg.critic_groups, n, "critic_groups")
-        self.critic = critics.get(cfg.critic)(critic_in, info.n_actions, groups, hidden_dim=cfg.critic_hidden_dim,
-                                              copies=self.n_approx)
-        self.mixer = None
-        if cfg.mixer:
-            self.mixer = mixers.get(cfg.mixer)(n, info.state_shape, copies=self.n_approx, **dict(cfg.mixer_args))
+        self.critic, self.mixer = self.build_critic(mac, info, cfg)
         self.target_critic = copy.deepcopy(self.critic)
         self.target_mixer = copy.deepcopy(self.mixer)
         self.actor_params = list(mac.parameters())
@@ -43,6 +36,18 @@ class ActorCriticLearner:
         self.actor_optimiser = torch.optim.Adam(self.actor_params, lr=cfg.actor_lr)
         self.critic_optimiser = torch.optim.Adam(self.critic_params, lr=cfg.critic_lr)
         self.n_updates = 0
+
+    def build_critic(self, mac: Any, info: EnvInfo, cfg: Any) -> tuple[nn.Module, nn.Module | None]:
+        """Per-agent critics Q_a(o_a[, id], u_a) (``n_approx`` copies) and the mixer, if any."""
+        n = info.n_agents
+        critic_in = mac.input_dim + n * bool(cfg.obs_agent_id)
+        groups = AgentGroups(cfg.critic_groups, n, "critic_groups")
+        critic = critics.get(cfg.critic)(critic_in, info.n_actions, groups, hidden_dim=cfg.critic_hidden_dim,
+                                         copies=self.n_approx)
+        mixer = None
+        if cfg.mixer:
+            mixer = mixers.get(cfg.mixer)(n, info.state_shape, copies=self.n_approx, **dict(cfg.mixer_args))
+        return critic, mixer
 
     # --- building blocks -----------------------------------------------------------------
     def q_agents(self, critic: nn.Module, obs: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:

@@ -6,17 +6,16 @@ The thesis writes eq. 45 with the target critic; as in the MADDPG paper we use t
 """
 from __future__ import annotations
 
-import copy
 from typing import Any
 
 import torch
+import torch.nn as nn
 import torch.nn.functional as F
 
 from ..components.transition_buffer import TransitionBatch
 from ..envs.base import EnvInfo
 from ..registry import critics, learners
 from .actor_critic import ActorCriticLearner
-from .targets import grad_step, soft_update
 
 
 def own_action_joint(buffer_actions: torch.Tensor, policy_actions: torch.Tensor) -> torch.Tensor:
@@ -29,18 +28,10 @@ def own_action_joint(buffer_actions: torch.Tensor, policy_actions: torch.Tensor)
 
 @learners.register("maddpg")
 class MADDPGLearner(ActorCriticLearner):
-    def __init__(self, mac: Any, info: EnvInfo, cfg: Any) -> None:
-        self.mac, self.cfg, self.info = mac, cfg, info
-        self.target_mac = copy.deepcopy(mac)
-        self.critic = critics.get(cfg.critic)(info.state_shape, info.n_agents * info.n_actions,
-                                              hidden_dim=cfg.critic_hidden_dim)
-        self.target_critic = copy.deepcopy(self.critic)
-        self.mixer = self.target_mixer = None
-        self.actor_params = list(mac.parameters())
-        self.critic_params = list(self.critic.parameters())
-        self.actor_optimiser = torch.optim.Adam(self.actor_params, lr=cfg.actor_lr)
-        self.critic_optimiser = torch.optim.Adam(self.critic_params, lr=cfg.critic_lr)
-        self.n_updates = 0
+    def build_critic(self, mac: Any, info: EnvInfo, cfg: Any) -> tuple[nn.Module, None]:
+        """One central critic Q(s, u_1..u_N); no mixer."""
+        return critics.get(cfg.critic)(info.state_shape, info.n_agents * info.n_actions,
+                                       hidden_dim=cfg.critic_hidden_dim), None
 
     def train(self, batch: TransitionBatch, t_env: int) -> dict[str, float]:
         # critic, eq. 44
@@ -49,7 +40,7 @@ class MADDPGLearner(ActorCriticLearner):
             y = self.bootstrap(batch, self.target_critic(batch.next_state, next_actions).squeeze(-1))
         q = self.critic(batch.state, batch.actions.flatten(-2)).squeeze(-1)
         critic_loss = F.mse_loss(q, y)
-        critic_norm = grad_step(self.critic_optimiser, self.critic_params, critic_loss, self.cfg.critic_grad_norm_clip)
+        critic_norm = self.critic_step(critic_loss)
 
         # actors, eq. 45: agent a's own action from its policy, the others' from the buffer
         joint = own_action_joint(batch.actions, self.mac(batch.obs))  # (B, N, N·A)
@@ -57,8 +48,7 @@ class MADDPGLearner(ActorCriticLearner):
         actor_loss = -self.critic(state, joint).mean()
         actor_norm = self.actor_step(actor_loss)
 
-        soft_update(self.target_mac, self.mac, self.cfg.target_tau)
-        soft_update(self.target_critic, self.critic, self.cfg.target_tau)
+        self.update_targets()
         self.n_updates += 1
         return {"critic_loss": critic_loss.item(), "actor_loss": actor_loss.item(), "q_taken_mean": q.mean().item(),
                 "critic_grad_norm": critic_norm, "actor_grad_norm": actor_norm}

@@ -43,6 +43,16 @@ class GroupedLinear(nn.Module):
         return y.transpose(0, 1).reshape(*lead, n, self.out_features)
 
 
+def _gru_update(gi: torch.Tensor, gh: torch.Tensor, h: torch.Tensor) -> torch.Tensor:
+    """PyTorch's GRU equations from the input and hidden projections ``gi``, ``gh`` (r, z, n blocks)."""
+    gi_r, gi_z, gi_n = gi.chunk(3, dim=-1)
+    gh_r, gh_z, gh_n = gh.chunk(3, dim=-1)
+    r = torch.sigmoid(gi_r + gh_r)
+    z = torch.sigmoid(gi_z + gh_z)
+    n = torch.tanh(gi_n + r * gh_n)
+    return (1 - z) * n + z * h
+
+
 class GroupedGRUCell(nn.Module):
     """A GRU cell (PyTorch's equations) with grouped weights; ``h`` is ``(..., n_agents, hidden)``."""
 
@@ -61,12 +71,7 @@ class GroupedGRUCell(nn.Module):
             return torch.gru_cell(x.reshape(-1, x.shape[-1]), h.reshape(-1, self.hidden_size),
                                   self.ih.weight[0].t(), self.hh.weight[0].t(),
                                   self.ih.bias[0], self.hh.bias[0]).reshape(*lead, self.hidden_size)
-        gi_r, gi_z, gi_n = self.ih(x).chunk(3, dim=-1)
-        gh_r, gh_z, gh_n = self.hh(h).chunk(3, dim=-1)
-        r = torch.sigmoid(gi_r + gh_r)
-        z = torch.sigmoid(gi_z + gh_z)
-        n = torch.tanh(gi_n + r * gh_n)
-        return (1 - z) * n + z * h
+        return _gru_update(self.ih(x), self.hh(h), h)
 
     def sequence(self, x: torch.Tensor, h0: torch.Tensor) -> torch.Tensor:
         """Run over time: ``x`` is ``(B, T, n_agents, in)``; returns hidden states ``(B, T, n_agents, H)``."""
@@ -80,10 +85,6 @@ class GroupedGRUCell(nn.Module):
         gi = self.ih(x)  # input projections for all steps at once
         outs, h = [], h0
         for t in range(T):
-            gi_r, gi_z, gi_n = gi[:, t].chunk(3, dim=-1)
-            gh_r, gh_z, gh_n = self.hh(h).chunk(3, dim=-1)
-            r = torch.sigmoid(gi_r + gh_r)
-            z = torch.sigmoid(gi_z + gh_z)
-            h = (1 - z) * torch.tanh(gi_n + r * gh_n) + z * h
+            h = _gru_update(gi[:, t], self.hh(h), h)
             outs.append(h)
         return torch.stack(outs, dim=1)
