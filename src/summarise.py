@@ -1,7 +1,7 @@
 """Summarise Sacred runs: ``python -m decomarl.summarise results/sacred/pistonball/qmix [...]``.
 
-Prints one row per run (seed, final and best test return, the first test step reaching
-``--threshold``, wall-clock) and the mean over runs of each group.
+Prints one row per run (seed, final test return, mean of the last 5 tests, best, the first test
+step reaching ``--threshold``, wall-clock) and the mean over runs.
 """
 from __future__ import annotations
 
@@ -43,6 +43,7 @@ def summarise_run(path: str, threshold: float) -> dict[str, Any]:
         wall = (datetime.fromisoformat(run["stop_time"]) - datetime.fromisoformat(run["start_time"])).total_seconds()
     return {"run": path, "seed": config.get("seed"), "status": run.get("status"),
             "final": values[-1] if values else float("nan"), "best": max(values) if values else float("nan"),
+            "last5": float(np.mean(values[-5:])) if values else float("nan"),
             "first_reach": reached, "t_env": steps[-1] if steps else 0, "wall_s": wall}
 
 
@@ -52,13 +53,15 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--threshold", type=float, default=90.0, help="test return whose first reach is reported")
     args = ap.parse_args(argv)
     rows = [summarise_run(p, args.threshold) for p in run_dirs(args.paths)]
-    print(f"{'run':50s} {'seed':>10s} {'final':>7s} {'best':>7s} {'first>=' + str(args.threshold):>11s} {'t_env':>7s} {'wall_s':>7s}")
+    print(f"{'run':50s} {'seed':>10s} {'final':>7s} {'last5':>7s} {'best':>7s} "
+          f"{'first>=' + str(args.threshold):>11s} {'t_env':>7s} {'wall_s':>7s}")
     for r in rows:
         wall = f"{r['wall_s']:.0f}" if r["wall_s"] is not None else "-"
-        print(f"{r['run'][-50:]:50s} {str(r['seed']):>10s} {r['final']:7.2f} {r['best']:7.2f} "
+        print(f"{r['run'][-50:]:50s} {str(r['seed']):>10s} {r['final']:7.2f} {r['last5']:7.2f} {r['best']:7.2f} "
               f"{str(r['first_reach'] or '-'):>11s} {r['t_env']:7d} {wall:>7s}")
     if rows:
-        print(f"{'mean':50s} {'':>10s} {np.mean([r['final'] for r in rows]):7.2f} {np.mean([r['best'] for r in rows]):7.2f}")
+        means = [np.mean([r[k] for r in rows]) for k in ("final", "last5", "best")]
+        print(f"{'mean':50s} {'':>10s} " + " ".join(f"{m:7.2f}" for m in means))
 
 
 if __name__ == "__main__":
