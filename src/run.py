@@ -79,7 +79,7 @@ class Experiment:
         update_stats: list[dict[str, float]] = []
         new_data = 0
         t_start, t0_env, t0_upd = time.time(), runner.t_env, self.n_updates
-        win_time, win_env, win_upd = t_start, runner.t_env, self.n_updates
+        window = (t_start, runner.t_env, self.n_updates)  # start of the current log window
         self.test()
         bar = tqdm(total=int(cfg.t_max), initial=runner.t_env, disable=not cfg.use_tqdm, file=sys.stderr,
                    mininterval=5.0, unit="step", dynamic_ncols=False, ncols=80)
@@ -105,20 +105,9 @@ class Experiment:
                 self.save()
             if runner.t_env - last_log >= cfg.log_interval:
                 last_log = runner.t_env
-                now = time.time()
-                t = runner.t_env
-                self.logger.log_stat("episode", runner.episodes, t)
-                self.logger.log_stat("return_mean", float(np.mean(returns)), t)
-                for k, v in self.mac.exploration(t).items():
-                    self.logger.log_stat(k, v, t)
-                for k, v in mean_stats(update_stats).items():
-                    self.logger.log_stat(k, v, t)
-                self.logger.log_stat("env_steps_per_s", (t - win_env) / (now - win_time), t)
-                self.logger.log_stat("updates_per_s", (self.n_updates - win_upd) / (now - win_time), t)
-                self.logger.log_stat("update_to_data", (self.n_updates - win_upd) / max(new_data, 1), t)
-                win_time, win_env, win_upd = now, t, self.n_updates
+                self.log_window(returns, update_stats, new_data, window)
+                window = (time.time(), runner.t_env, self.n_updates)
                 returns, update_stats, new_data = [], [], 0
-                self.logger.print_recent(t)
         bar.close()
         final = self.test()
         if cfg.save_model:
@@ -128,6 +117,21 @@ class Experiment:
         self.console.info(f"finished: {runner.t_env - t0_env} env steps, {self.n_updates - t0_upd} updates "
                           f"in {wall:.1f} s; best test return {self.best_test:.2f}")
         return {**final, "best_test_return_mean": self.best_test, "wall_clock_s": wall, "t_env": runner.t_env}
+
+    def log_window(self, returns: list[float], update_stats: list[dict[str, float]], new_data: int,
+                   window: tuple[float, int, int]) -> None:
+        """Log the stats of one log interval: returns, exploration, learner stats and rates."""
+        (win_time, win_env, win_upd), now, t = window, time.time(), self.runner.t_env
+        self.logger.log_stat("episode", self.runner.episodes, t)
+        self.logger.log_stat("return_mean", float(np.mean(returns)), t)
+        for k, v in self.mac.exploration(t).items():
+            self.logger.log_stat(k, v, t)
+        for k, v in mean_stats(update_stats).items():
+            self.logger.log_stat(k, v, t)
+        self.logger.log_stat("env_steps_per_s", (t - win_env) / (now - win_time), t)
+        self.logger.log_stat("updates_per_s", (self.n_updates - win_upd) / (now - win_time), t)
+        self.logger.log_stat("update_to_data", (self.n_updates - win_upd) / max(new_data, 1), t)
+        self.logger.print_recent(t)
 
     def close(self) -> None:
         self.runner.close()
