@@ -25,6 +25,7 @@ from decomarl.learners import jad3 as jad3_module
 from decomarl.learners import maddpg as maddpg_module
 from decomarl.modules.actors.mlp_actor import MLPActor
 from decomarl.modules.critics.agent_critic import AgentCritic
+from decomarl.modules.mixers.qmix import QMixer
 from decomarl.modules.grouping import AgentGroups
 from decomarl.registry import controllers, learners, runners
 
@@ -701,3 +702,22 @@ def test_single_agent_view_on_pistonball_via_config():
         assert env.joint_to_actions(np.array([5])).tolist() == [1, 0, 1]
     finally:
         env.close()
+
+
+@pytest.mark.parametrize("hypernet_layers", [1, 2])
+def test_qmix_copies_equal_independent_mixers(hypernet_layers):
+    """A ``copies=2`` mixer is two independent mixers, each with its own slice of every weight."""
+    torch.manual_seed(0)
+    kw = dict(mixing_embed_dim=6, hypernet_layers=hypernet_layers, hypernet_embed=5)
+    twin = QMixer(3, 4, copies=2, **kw)
+    g = torch.Generator().manual_seed(1)
+    qs, s = torch.randn(7, 2, 3, generator=g), torch.randn(7, 4, generator=g)
+    out = twin(qs, s)
+    assert out.shape == (7, 2)
+    for k in range(2):
+        single = QMixer(3, 4, copies=1, **kw)
+        with torch.no_grad():
+            for (name, p1), (_, p2) in zip(single.named_parameters(), twin.named_parameters()):
+                p1.copy_(p2[k : k + 1])
+        torch.testing.assert_close(out[:, k], single(qs[:, k], s)[:, 0])
+    assert not torch.allclose(out[:, 0], out[:, 1])

@@ -17,7 +17,7 @@ from ..controllers.continuous import add_agent_id
 from ..envs.base import EnvInfo
 from ..modules.grouping import AgentGroups
 from ..registry import critics, mixers
-from .targets import grad_step, soft_update
+from .targets import adam, grad_step, soft_update
 
 
 class ActorCriticLearner:
@@ -33,8 +33,8 @@ class ActorCriticLearner:
         self.target_mixer = copy.deepcopy(self.mixer)
         self.actor_params = list(mac.parameters())
         self.critic_params = list(self.critic.parameters()) + (list(self.mixer.parameters()) if self.mixer else [])
-        self.actor_optimiser = torch.optim.Adam(self.actor_params, lr=cfg.actor_lr)
-        self.critic_optimiser = torch.optim.Adam(self.critic_params, lr=cfg.critic_lr)
+        self.actor_optimiser = adam(self.actor_params, cfg.actor_lr)
+        self.critic_optimiser = adam(self.critic_params, cfg.critic_lr)
         self.n_updates = 0
 
     def build_critic(self, mac: Any, info: EnvInfo, cfg: Any) -> tuple[nn.Module, nn.Module | None]:
@@ -70,11 +70,8 @@ class ActorCriticLearner:
 
     def actor_step(self, loss: torch.Tensor) -> float:
         """Gradients flow into the actor parameters only; no critic or mixer weight changes."""
-        self.actor_optimiser.zero_grad(set_to_none=True)
-        loss.backward(inputs=self.actor_params)
-        norm = torch.nn.utils.clip_grad_norm_(self.actor_params, self.cfg.actor_grad_norm_clip)
-        self.actor_optimiser.step()
-        return float(norm)
+        return grad_step(self.actor_optimiser, self.actor_params, loss, self.cfg.actor_grad_norm_clip,
+                         only_params=True)
 
     def update_targets(self) -> None:
         """Polyak: target ← (1 − τ)·target + τ·online, for actors, critics and mixers."""

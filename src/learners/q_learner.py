@@ -16,7 +16,7 @@ from ..components.episode_buffer import EpisodeBatch
 from ..envs.base import EnvInfo
 from ..registry import learners, mixers
 from ..utils.running_stats import RunningMeanStd
-from .targets import TargetUpdater, grad_step, masked_mse, td_target
+from .targets import TargetUpdater, adam, grad_step, masked_mse, td_target
 
 
 @learners.register("q_learner")
@@ -30,7 +30,7 @@ class QLearner:
         self.target_mac = copy.deepcopy(mac)
         self.target_mixer = copy.deepcopy(self.mixer)
         self.params = list(mac.parameters()) + (list(self.mixer.parameters()) if self.mixer else [])
-        self.optimiser = torch.optim.Adam(self.params, lr=cfg.lr)
+        self.optimiser = adam(self.params, cfg.lr)
         self.update_targets = TargetUpdater(cfg.target_update_mode, cfg.target_update_interval, cfg.target_tau)
         self.reward_stats = RunningMeanStd() if cfg.standardise_rewards else None
         self.n_updates = 0

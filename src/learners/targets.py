@@ -47,10 +47,21 @@ class TargetUpdater:
                 hard_update(target, online)
 
 
-def grad_step(optimiser: torch.optim.Optimizer, params: list[torch.Tensor], loss: torch.Tensor, clip: float) -> float:
-    """Backward, clip the gradient norm, step; returns the pre-clip norm."""
+def adam(params: list[torch.Tensor], lr: float) -> torch.optim.Adam:
+    """Adam with the multi-tensor (foreach) kernels: on CPU, PyTorch's default is a Python loop
+    over parameters, which small networks pay for in per-op overhead."""
+    return torch.optim.Adam(params, lr=lr, foreach=True)
+
+
+def grad_step(optimiser: torch.optim.Optimizer, params: list[torch.Tensor], loss: torch.Tensor, clip: float,
+              only_params: bool = False) -> float:
+    """Backward, clip the gradient norm, step; returns the pre-clip norm.
+
+    ``only_params``: gradients flow into ``params`` alone (an actor step through a critic leaves
+    the critic's ``.grad`` untouched).
+    """
     optimiser.zero_grad(set_to_none=True)
-    loss.backward()
-    norm = torch.nn.utils.clip_grad_norm_(params, clip)
+    loss.backward(inputs=params if only_params else None)
+    norm = torch.nn.utils.clip_grad_norm_(params, clip, foreach=True)
     optimiser.step()
     return float(norm)

@@ -7,21 +7,41 @@ agents run in a single ``torch.baddbmm`` (never a Python loop over agents).
 from __future__ import annotations
 
 import math
+from typing import Callable, Sequence
 
 import torch
 import torch.nn as nn
+import torch.nn.functional as F
 
 from .grouping import AgentGroups
 
 
+def _block_size(groups: AgentGroups) -> int:
+    """``k`` when group ``g`` is exactly agents ``g·k .. g·k + k − 1`` (shared, individual, copies of
+    either), else 0."""
+    n = groups.index.numel()
+    k = n // groups.n_groups
+    blocks = [list(range(g * k, (g + 1) * k)) for g in range(groups.n_groups)]
+    return k if k * groups.n_groups == n and groups.groups == blocks else 0
+
+
 class GroupedLinear(nn.Module):
-    """``y[..., a, :] = x[..., a, :] @ W[g(a)] + b[g(a)]`` for agent ``a`` in group ``g(a)``."""
+    """``y[..., a, :] = x[..., a, :] @ W[g(a)] + b[g(a)]`` for agent ``a`` in group ``g(a)``.
+
+    With several groups, inputs are moved once into a batched layout (``to_layout``), every layer
+    runs as one ``baddbmm`` there (``forward_laid_out``), and the result moves back once
+    (``from_layout``); ``grouped_mlp`` chains layers that way. When the groups are contiguous
+    blocks of agents of one size (shared copies, individual), the layout is ``(G, M·k, in)`` and
+    the weights are used as they are; otherwise it is ``(n_agents, M, in)`` with each agent
+    gathering its group's weights.
+    """
 
     def __init__(self, in_features: int, out_features: int, groups: AgentGroups, bias: bool = True) -> None:
         super().__init__()
         self.in_features, self.out_features = in_features, out_features
         self.register_buffer("group_index", groups.index.clone(), persistent=False)
         self.n_groups = groups.n_groups
+        self.block = _block_size(groups)
         self.weight = nn.Parameter(torch.empty(groups.n_groups, in_features, out_features))
         self.bias = nn.Parameter(torch.empty(groups.n_groups, out_features)) if bias else None
         bound = 1.0 / math.sqrt(in_features)  # nn.Linear's default initialisation
@@ -29,18 +49,49 @@ class GroupedLinear(nn.Module):
         if self.bias is not None:
             nn.init.uniform_(self.bias, -bound, bound)
 
-    def forward(self, x: torch.Tensor) -> torch.Tensor:
-        if self.n_groups == 1:
-            y = x @ self.weight[0]
-            return y + self.bias[0] if self.bias is not None else y
-        *lead, n, f = x.shape
-        xa = x.reshape(-1, n, f).transpose(0, 1)  # (n_agents, M, in)
-        w = self.weight[self.group_index]  # (n_agents, in, out)
-        if self.bias is not None:
-            y = torch.baddbmm(self.bias[self.group_index].unsqueeze(1), xa, w)
+    def to_layout(self, x: torch.Tensor) -> torch.Tensor:
+        """``(..., n_agents, f)`` -> the batched layout of ``forward_laid_out``."""
+        n, f = x.shape[-2:]
+        if self.block:
+            return x.reshape(-1, self.n_groups, self.block, f).transpose(0, 1).reshape(self.n_groups, -1, f)
+        return x.reshape(-1, n, f).transpose(0, 1)
+
+    def from_layout(self, y: torch.Tensor, lead: torch.Size) -> torch.Tensor:
+        """The inverse of ``to_layout``; ``lead`` is the input's shape before the agent axis."""
+        f = y.shape[-1]
+        if self.block:
+            y = y.reshape(self.n_groups, -1, self.block, f).transpose(0, 1)
         else:
-            y = torch.bmm(xa, w)
-        return y.transpose(0, 1).reshape(*lead, n, self.out_features)
+            y = y.transpose(0, 1)
+        return y.reshape(*lead, self.group_index.numel(), f)
+
+    def forward_laid_out(self, x: torch.Tensor) -> torch.Tensor:
+        w = self.weight if self.block else self.weight[self.group_index]
+        if self.bias is None:
+            return torch.bmm(x, w)
+        b = self.bias if self.block else self.bias[self.group_index]
+        return torch.baddbmm(b.unsqueeze(1), x, w)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return grouped_mlp([self], x)
+
+
+def grouped_mlp(layers: Sequence[GroupedLinear], x: torch.Tensor,
+                activation: Callable[[torch.Tensor], torch.Tensor] = F.relu) -> torch.Tensor:
+    """``layers[-1](act(... act(layers[0](x))))`` with the layout changed only at the ends.
+
+    All layers must share the first layer's groups.
+    """
+    if layers[0].n_groups == 1:
+        for i, layer in enumerate(layers):
+            x = x @ layer.weight[0] if i == 0 else activation(x) @ layer.weight[0]
+            if layer.bias is not None:
+                x = x + layer.bias[0]
+        return x
+    h = layers[0].to_layout(x)
+    for i, layer in enumerate(layers):
+        h = layer.forward_laid_out(h if i == 0 else activation(h))
+    return layers[0].from_layout(h, x.shape[:-2])
 
 
 def _gru_update(gi: torch.Tensor, gh: torch.Tensor, h: torch.Tensor) -> torch.Tensor:

@@ -5,10 +5,9 @@ from typing import Sequence
 
 import torch
 import torch.nn as nn
-import torch.nn.functional as F
 
 from ...registry import agents
-from ..grouped import GroupedLinear
+from ..grouped import GroupedLinear, grouped_mlp
 from ..grouping import AgentGroups
 
 
@@ -28,6 +27,4 @@ class MLPActor(nn.Module):
         self.register_buffer("centre", (high_t + low_t) / 2, persistent=False)
 
     def forward(self, inputs: torch.Tensor) -> torch.Tensor:
-        x = F.relu(self.fc1(inputs))
-        x = F.relu(self.fc2(x))
-        return self.centre + self.scale * torch.tanh(self.fc3(x))
+        return self.centre + self.scale * torch.tanh(grouped_mlp([self.fc1, self.fc2, self.fc3], inputs))

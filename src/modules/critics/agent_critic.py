@@ -3,10 +3,9 @@ from __future__ import annotations
 
 import torch
 import torch.nn as nn
-import torch.nn.functional as F
 
 from ...registry import critics
-from ..grouped import GroupedLinear
+from ..grouped import GroupedLinear, grouped_mlp
 from ..grouping import AgentGroups
 
 
@@ -30,5 +29,5 @@ class AgentCritic(nn.Module):
         x = torch.cat([obs, actions], dim=-1)
         if self.copies > 1:
             x = x.repeat(*([1] * (x.dim() - 2)), self.copies, 1)  # (..., copies·N, in)
-        q = self.fc3(F.relu(self.fc2(F.relu(self.fc1(x)))))
+        q = grouped_mlp([self.fc1, self.fc2, self.fc3], x)
         return q.reshape(*obs.shape[:-2], self.copies, self.n_agents)

@@ -27,9 +27,10 @@ class _Hypernet(nn.Module):
         self.layers = nn.ModuleList(GroupedLinear(i, o, copies) for i, o in zip(dims[:-1], dims[1:]))
 
     def forward(self, s: torch.Tensor) -> torch.Tensor:
+        """``(K, M, S)`` (copy-major) -> ``(K, M, out)``."""
         x = s
         for i, layer in enumerate(self.layers):
-            x = layer(x) if i == 0 else layer(F.relu(x))
+            x = layer.forward_laid_out(x if i == 0 else F.relu(x))
         return x
 
 
@@ -52,11 +53,12 @@ class QMixer(nn.Module):
         K, N, E = self.copies, self.n_agents, self.embed_dim
         qs = agent_qs.unsqueeze(-2) if K == 1 else agent_qs  # (..., K, N)
         lead = qs.shape[:-2]
-        s = states.reshape(-1, 1, states.shape[-1]).expand(-1, K, -1)  # (M, K, S)
-        w1 = self.hyper_w1(s).reshape(-1, N, E)  # (M·K, N, E)
-        w2 = self.hyper_w2(s).reshape(-1, E, 1)
+        s = states.reshape(1, -1, states.shape[-1]).expand(K, -1, -1)  # (K, M, S): copy-major throughout
+        q = qs.reshape(-1, K, N).transpose(0, 1).reshape(-1, 1, N)  # (K·M, 1, N)
+        w1 = self.hyper_w1(s).view(-1, N, E)  # (K·M, N, E)
+        w2 = self.hyper_w2(s).view(-1, E, 1)
         if self.monotonic:
             w1, w2 = w1.abs(), w2.abs()
-        hidden = F.elu(torch.bmm(qs.reshape(-1, 1, N), w1) + self.hyper_b1(s).reshape(-1, 1, E))
-        q_tot = torch.bmm(hidden, w2).view(-1, K) + self.hyper_b2(s).reshape(-1, K)
-        return q_tot.view(*lead, K)
+        hidden = F.elu(torch.bmm(q, w1) + self.hyper_b1(s).view(-1, 1, E))
+        q_tot = torch.bmm(hidden, w2).view(K, -1) + self.hyper_b2(s).view(K, -1)  # (K, M)
+        return q_tot.t().reshape(*lead, K)
