@@ -1,0 +1,49 @@
+"""decomarl.summarise on hand-made Sacred run folders: the numbers a researcher reads off."""
+from __future__ import annotations
+
+import json
+import os
+
+import pytest
+
+from decomarl import summarise
+
+
+def _run(root, rid: int, seed: int, update: str, steps: list[int], values: list[float], wall_s: int) -> str:
+    d = os.path.join(root, str(rid))
+    os.makedirs(d)
+    with open(os.path.join(d, "metrics.json"), "w") as f:
+        json.dump({"test_return_mean": {"steps": steps, "values": values}}, f)
+    with open(os.path.join(d, "config.json"), "w") as f:
+        json.dump({"seed": seed, "actor_update": update, "env_args": {"n_pistons": 15}}, f)
+    with open(os.path.join(d, "run.json"), "w") as f:
+        json.dump({"status": "COMPLETED", "start_time": "2026-12-13T10:00:00.000000",
+                   "stop_time": f"2026-12-13T10:{wall_s // 60:02d}:{wall_s % 60:02d}.000000"}, f)
+    return d
+
+
+def test_summarise_run_reads_final_best_first_reach_and_wall(tmp_path):
+    d = _run(tmp_path, 1, 7, "individual", [0, 5000, 10000, 15000], [-15.0, 91.0, 95.5, 80.0], 125)
+    r = summarise.summarise_run(d, threshold=90.0)
+    assert (r["seed"], r["final"], r["best"], r["first_reach"], r["t_env"]) == (7, 80.0, 95.5, 5000, 15000)
+    assert r["last5"] == pytest.approx((-15.0 + 91.0 + 95.5 + 80.0) / 4)
+    assert r["wall_s"] == pytest.approx(125.0)
+    assert summarise.summarise_run(d, threshold=99.0)["first_reach"] is None
+
+
+def test_group_by_splits_runs_of_one_folder(tmp_path, capsys):
+    _run(tmp_path, 1, 1, "individual", [0, 5000], [10.0, 90.0], 60)
+    _run(tmp_path, 2, 1, "joint", [0, 5000], [20.0, 40.0], 120)
+    _run(tmp_path, 3, 2, "individual", [0, 5000], [30.0, 70.0], 180)
+    summarise.main([str(tmp_path), "--group-by", "actor_update"])
+    means = [line.split() for line in capsys.readouterr().out.splitlines() if line.startswith("mean of")]
+    # "mean of N <group> final last5 best wall"
+    assert means[0][:4] == ["mean", "of", "2", "individual"] and float(means[0][4]) == pytest.approx(80.0)
+    assert float(means[0][-1]) == pytest.approx(120.0)
+    assert means[1][:4] == ["mean", "of", "1", "joint"] and float(means[1][4]) == pytest.approx(40.0)
+
+
+def test_group_by_unknown_key_names_it(tmp_path):
+    _run(tmp_path, 1, 1, "individual", [0], [1.0], 1)
+    with pytest.raises(SystemExit, match="--group-by env_args.nope"):
+        summarise.main([str(tmp_path), "--group-by", "env_args.nope"])
