@@ -2,18 +2,31 @@
 --seeds 1 2 3 --parallel 2 [with key=value ...]``.
 
 Each seed is an ordinary ``src/main.py`` run (its own Sacred run directory); ``--parallel`` runs
-that many at once. Console output of each goes to ``<local_results_path>/sweeps/<env>_<alg>_s<seed>.log``.
-Exits non-zero if any run failed.
+that many at once. Console output of each goes to
+``<local_results_path>/sweeps/<env>_<alg>[_<overrides>]_s<seed>.log``; an existing log is never
+overwritten (``.1``, ``.2`` ... are appended). Exits non-zero if any run failed.
 """
 from __future__ import annotations
 
 import argparse
 import os
+import re
 import subprocess
 import sys
 import time
 
 MAIN = os.path.join(os.path.dirname(os.path.abspath(__file__)), "main.py")
+
+
+def log_path(log_dir: str, env: str, alg: str, updates: list[str], seed: int) -> str:
+    """A log file name that says which run it is and does not exist yet."""
+    tag = "".join("_" + re.sub(r"[^A-Za-z0-9.=,-]+", "-", u) for u in updates if not u.startswith("local_results_path="))
+    base = os.path.join(log_dir, f"{env}_{alg}{tag}_s{seed}.log")
+    path, n = base, 0
+    while os.path.exists(path):
+        n += 1
+        path = f"{base}.{n}"
+    return path
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -34,7 +47,7 @@ def main(argv: list[str] | None = None) -> int:
     while pending or running:
         while pending and len(running) < args.parallel:
             seed = pending.pop(0)
-            log = open(os.path.join(log_dir, f"{args.env_config}_{args.config}_s{seed}.log"), "w")
+            log = open(log_path(log_dir, args.env_config, args.config, updates, seed), "w")
             cmd = [sys.executable, MAIN, f"--config={args.config}", f"--env-config={args.env_config}",
                    "with", f"seed={seed}", "use_tqdm=False", *updates]
             running.append((seed, subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT), time.time()))

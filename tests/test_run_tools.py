@@ -1,4 +1,4 @@
-"""decomarl.summarise on hand-made Sacred run folders: the numbers a researcher reads off."""
+"""The run tools on hand-made inputs: decomarl.summarise (the numbers a researcher reads off) and sweep log names."""
 from __future__ import annotations
 
 import json
@@ -47,3 +47,14 @@ def test_group_by_unknown_key_names_it(tmp_path):
     _run(tmp_path, 1, 1, "individual", [0], [1.0], 1)
     with pytest.raises(SystemExit, match="--group-by env_args.nope"):
         summarise.main([str(tmp_path), "--group-by", "env_args.nope"])
+
+
+def test_sweep_log_names_say_the_overrides_and_never_overwrite(tmp_path):
+    from decomarl.sweep import log_path
+
+    a = log_path(str(tmp_path), "pistonball_continuous", "jad3", ["actor_update=joint", "local_results_path=x"], 1)
+    assert os.path.basename(a) == "pistonball_continuous_jad3_actor_update=joint_s1.log"
+    assert os.path.basename(log_path(str(tmp_path), "pistonball_continuous", "jad3", [], 1)) == \
+        "pistonball_continuous_jad3_s1.log"
+    open(a, "w").close()
+    assert log_path(str(tmp_path), "pistonball_continuous", "jad3", ["actor_update=joint"], 1) == a + ".1"
