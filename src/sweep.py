@@ -20,7 +20,7 @@ MAIN = os.path.join(os.path.dirname(os.path.abspath(__file__)), "main.py")
 
 def log_path(log_dir: str, env: str, alg: str, updates: list[str], seed: int) -> str:
     """A log file name that says which run it is and does not exist yet."""
-    tag = "".join("_" + re.sub(r"[^A-Za-z0-9.=,-]+", "-", u) for u in updates if not u.startswith("local_results_path="))
+    tag = "".join("_" + re.sub(r"[^A-Za-z0-9._=,-]+", "-", u) for u in updates if not u.startswith("local_results_path="))
     base = os.path.join(log_dir, f"{env}_{alg}{tag}_s{seed}.log")
     path, n = base, 0
     while os.path.exists(path):
