@@ -78,6 +78,7 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--threshold", type=float, default=90.0, help="test return whose first reach is reported")
     ap.add_argument("--group-by", nargs="+", default=[], metavar="KEY",
                     help="config keys (dotted for nested) to split the runs by")
+    ap.add_argument("--markdown", action="store_true", help="print a Markdown table")
     args = ap.parse_args(argv)
     rows = []
     for p in run_dirs(args.paths):
@@ -86,20 +87,26 @@ def main(argv: list[str] | None = None) -> None:
             config = json.load(f)
         r["group"] = tuple(str(config_value(config, k)) for k in args.group_by)
         rows.append(r)
-    gcols = "".join(f" {k[-12:]:>12s}" for k in args.group_by)
-    print(f"{'run':50s}{gcols} {'seed':>10s} {'final':>7s} {'last5':>7s} {'best':>7s} "
-          f"{'first>=' + str(args.threshold):>11s} {'t_env':>7s} {'wall_s':>7s}")
-    for r in rows:
-        wall = f"{r['wall_s']:.0f}" if r["wall_s"] is not None else "-"
-        gvals = "".join(f" {v[-12:]:>12s}" for v in r["group"])
-        print(f"{r['run'][-50:]:50s}{gvals} {str(r['seed']):>10s} {r['final']:7.2f} {r['last5']:7.2f} {r['best']:7.2f} "
-              f"{str(r['first_reach'] or '-'):>11s} {r['t_env']:7d} {wall:>7s}")
-    for g, m in group_means(rows).items():
-        label = f"mean of {m['n']}"
-        gvals = "".join(f" {v[-12:]:>12s}" for v in g)
-        wall = f"{m['wall_s']:.0f}" if m["wall_s"] is not None else "-"
-        print(f"{label:50s}{gvals} {'':>10s} {m['final']:7.2f} {m['last5']:7.2f} {m['best']:7.2f} "
-              f"{'':>11s} {'':>7s} {wall:>7s}")
+    header = ["run", *args.group_by, "seed", "final", "last5", "best", f"first>={args.threshold:g}", "t_env", "wall_s"]
+    table = [[r["run"], *r["group"], str(r["seed"]), f"{r['final']:.2f}", f"{r['last5']:.2f}", f"{r['best']:.2f}",
+              str(r["first_reach"] or "-"), str(r["t_env"]), _wall(r["wall_s"])] for r in rows]
+    table += [[f"mean of {m['n']}", *g, "", f"{m['final']:.2f}", f"{m['last5']:.2f}", f"{m['best']:.2f}", "", "",
+               _wall(m["wall_s"])] for g, m in group_means(rows).items()]
+    print(format_table(header, table, args.markdown))
+
+
+def _wall(seconds: float | None) -> str:
+    return f"{seconds:.0f}" if seconds is not None else "-"
+
+
+def format_table(header: list[str], rows: list[list[str]], markdown: bool = False) -> str:
+    """Fixed-width text (the first column left-aligned, the rest right-aligned) or a Markdown table."""
+    if markdown:
+        lines = ["| " + " | ".join(header) + " |", "|---|" + "---:|" * (len(header) - 1)]
+        return "\n".join(lines + ["| " + " | ".join(r) + " |" for r in rows])
+    widths = [max(len(str(x)) for x in col) for col in zip(header, *rows)]
+    return "\n".join(" ".join(c.ljust(w) if k == 0 else c.rjust(w) for k, (c, w) in enumerate(zip(line, widths)))
+                     for line in [header, *rows])
 
 
 if __name__ == "__main__":

@@ -41,6 +41,10 @@ def test_group_by_splits_runs_of_one_folder(tmp_path, capsys):
     assert means[0][:4] == ["mean", "of", "2", "individual"] and float(means[0][4]) == pytest.approx(80.0)
     assert float(means[0][-1]) == pytest.approx(120.0)
     assert means[1][:4] == ["mean", "of", "1", "joint"] and float(means[1][4]) == pytest.approx(40.0)
+    summarise.main([str(tmp_path), "--group-by", "actor_update", "--markdown"])
+    md = capsys.readouterr().out.splitlines()
+    assert md[0] == "| run | actor_update | seed | final | last5 | best | first>=90 | t_env | wall_s |"
+    assert "| mean of 2 | individual |  | 80.00 | 50.00 | 80.00 |  |  | 120 |" in md
 
 
 def test_group_by_unknown_key_names_it(tmp_path):
