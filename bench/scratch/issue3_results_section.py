@@ -1,0 +1,56 @@
+"""Writes docs/results.md's issue-3 section from results/issue3 (run after the campaign)."""
+import json
+import os
+import subprocess
+import sys
+
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+R = os.path.join(ROOT, "results/issue3/sacred")
+
+
+def table(path, *extra):
+    out = subprocess.run([sys.executable, "-m", "decomarl.summarise", "--markdown", path, *extra],
+                         capture_output=True, text=True, check=True, cwd=ROOT).stdout
+    return out.replace("results/issue3/sacred/", "").strip()
+
+
+def swimmer_rows():
+    rows = ["| env | method | groups (actor / critic) | τ | tests every 20k steps and at the end (104k) | best | final critic loss | final Q_tot mean | wall-clock |",
+            "|---|---|---|---:|---|---:|---:|---:|---:|"]
+    for env in ("swimmer", "swimmer_10x2"):
+        for alg in ("jad3", "facmac"):
+            d = os.path.join(R, env, alg)
+            if not os.path.isdir(d):
+                continue
+            for rid in sorted((x for x in os.listdir(d) if x.isdigit()), key=int):
+                p = os.path.join(d, rid)
+                if not os.path.exists(os.path.join(p, "metrics.json")):
+                    continue
+                m = json.load(open(os.path.join(p, "metrics.json")))
+                c = json.load(open(os.path.join(p, "config.json")))
+                run = json.load(open(os.path.join(p, "run.json")))
+                v = m["test_return_mean"]["values"]
+                wall = run.get("result", {}) if isinstance(run.get("result"), dict) else {}
+                wall_s = wall.get("wall_clock_s")
+                g = lambda k: "shared" if c[k] == "shared" else ("individual" if c[k] == "individual" else "[[0],[1..9]]")
+                rows.append(f"| {env} | {alg} | {g('actor_groups')} / {g('critic_groups')} | {c['target_tau']} | "
+                            + " / ".join(f"{x:.1f}" for x in v) + f" | {max(v):.1f} | {m['critic_loss']['values'][-1]:.3g} | "
+                            + f"{m['q_taken_mean']['values'][-1]:.3g} | " + (f"{wall_s:.0f} s" if wall_s else "stopped") + " |")
+    return "\n".join(rows)
+
+
+PB = os.path.join(R, "pistonball_continuous")
+parts = ["### JAD3 (individual and joint actor update)", table(os.path.join(PB, "jad3"), "--group-by", "actor_update")]
+for alg, name in (("facmac", "FACMAC"), ("iql_continuous", "continuous IQL"), ("maddpg", "MADDPG"), ("td3", "TD3 (single-agent view)")):
+    if os.path.isdir(os.path.join(PB, alg)):
+        parts += [f"### {name}", table(os.path.join(PB, alg))]
+text = "\n\n".join(parts)
+doc = os.path.join(ROOT, "docs/results.md")
+s = open(doc).read()
+a, b = "<!-- issue3-pistonball -->", "<!-- /issue3-pistonball -->"
+s = s[: s.index(a) + len(a)] + "\n" + text + "\n" + s[s.index(b):]
+a, b = "<!-- issue3-swimmer -->", "<!-- /issue3-swimmer -->"
+s = s[: s.index(a) + len(a)] + "\n" + swimmer_rows() + "\n" + s[s.index(b):]
+open(doc, "w").write(s)
+print(text)
+print(swimmer_rows())
