@@ -11,12 +11,12 @@ R = os.path.join(ROOT, "results/issue3/sacred")
 def table(path, *extra):
     out = subprocess.run([sys.executable, "-m", "decomarl.summarise", "--markdown", path, *extra],
                          capture_output=True, text=True, check=True, cwd=ROOT).stdout
-    return out.replace("results/issue3/sacred/", "").strip()
+    return out.replace(R + "/", "").strip()
 
 
 def swimmer_rows():
-    rows = ["| env | method | groups (actor / critic) | τ | tests every 20k steps and at the end (104k) | best | final critic loss | final Q_tot mean | wall-clock |",
-            "|---|---|---|---:|---|---:|---:|---:|---:|"]
+    rows = ["| env | method | seed | groups (actor / critic) | τ | tests every 20k steps and at the end (104k) | best | final critic loss | final Q_tot mean | wall-clock |",
+            "|---|---|---:|---|---:|---|---:|---:|---:|---:|"]
     for env in ("swimmer", "swimmer_10x2"):
         for alg in ("jad3", "facmac"):
             d = os.path.join(R, env, alg)
@@ -33,7 +33,7 @@ def swimmer_rows():
                 wall = run.get("result", {}) if isinstance(run.get("result"), dict) else {}
                 wall_s = wall.get("wall_clock_s")
                 g = lambda k: "shared" if c[k] == "shared" else ("individual" if c[k] == "individual" else "[[0],[1..9]]")
-                rows.append(f"| {env} | {alg} | {g('actor_groups')} / {g('critic_groups')} | {c['target_tau']} | "
+                rows.append(f"| {env} | {alg} | {c['seed']} | {g('actor_groups')} / {g('critic_groups')} | {c['target_tau']} | "
                             + " / ".join(f"{x:.1f}" for x in v) + f" | {max(v):.1f} | {m['critic_loss']['values'][-1]:.3g} | "
                             + f"{m['q_taken_mean']['values'][-1]:.3g} | " + (f"{wall_s:.0f} s" if wall_s else "stopped") + " |")
     return "\n".join(rows)
