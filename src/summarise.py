@@ -30,7 +30,7 @@ def run_dirs(paths: list[str]) -> list[str]:
     return out
 
 
-def summarise_run(path: str, threshold: float) -> dict[str, Any]:
+def summarise_run(path: str, threshold: float, group_by: list[str] = ()) -> dict[str, Any]:
     with open(os.path.join(path, "metrics.json")) as f:
         metrics = json.load(f)
     with open(os.path.join(path, "config.json")) as f:
@@ -46,7 +46,8 @@ def summarise_run(path: str, threshold: float) -> dict[str, Any]:
     return {"run": path, "seed": config.get("seed"), "status": run.get("status"),
             "final": values[-1] if values else float("nan"), "best": max(values) if values else float("nan"),
             "last5": float(np.mean(values[-5:])) if values else float("nan"),
-            "first_reach": reached, "t_env": steps[-1] if steps else 0, "wall_s": wall}
+            "first_reach": reached, "t_env": steps[-1] if steps else 0, "wall_s": wall,
+            "group": tuple(str(config_value(config, k)) for k in group_by)}
 
 
 def config_value(config: dict, key: str) -> Any:
@@ -82,11 +83,7 @@ def main(argv: list[str] | None = None) -> None:
     args = ap.parse_args(argv)
     rows = []
     for p in run_dirs(args.paths):
-        r = summarise_run(p, args.threshold)
-        with open(os.path.join(p, "config.json")) as f:
-            config = json.load(f)
-        r["group"] = tuple(str(config_value(config, k)) for k in args.group_by)
-        rows.append(r)
+        rows.append(summarise_run(p, args.threshold, args.group_by))
     header = ["run", *args.group_by, "seed", "final", "last5", "best", f"first>={args.threshold:g}", "t_env", "wall_s"]
     table = [[r["run"], *r["group"], str(r["seed"]), f"{r['final']:.2f}", f"{r['last5']:.2f}", f"{r['best']:.2f}",
               str(r["first_reach"] or "-"), str(r["t_env"]), _wall(r["wall_s"])] for r in rows]

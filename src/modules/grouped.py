@@ -1,8 +1,8 @@
 """Layers whose weights are shared by groups of agents, run as one batched computation.
 
 Inputs have the agent axis second to last: ``(..., n_agents, features)``. With one group a
-layer is a plain linear map; with several, each agent gathers its group's weights and all
-agents run in a single ``torch.baddbmm`` (never a Python loop over agents).
+layer is a plain linear map; with several, all groups run in a single ``torch.baddbmm`` (never
+a Python loop over agents), see ``GroupedLinear``.
 """
 from __future__ import annotations
 
@@ -88,10 +88,15 @@ def grouped_mlp(layers: Sequence[GroupedLinear], x: torch.Tensor,
             if layer.bias is not None:
                 x = x + layer.bias[0]
         return x
-    h = layers[0].to_layout(x)
+    return layers[0].from_layout(laid_out_mlp(layers, layers[0].to_layout(x), activation), x.shape[:-2])
+
+
+def laid_out_mlp(layers: Sequence[GroupedLinear], h: torch.Tensor,
+                 activation: Callable[[torch.Tensor], torch.Tensor] = F.relu) -> torch.Tensor:
+    """The layers with ``activation`` between them on an input already in the batched layout."""
     for i, layer in enumerate(layers):
         h = layer.forward_laid_out(h if i == 0 else activation(h))
-    return layers[0].from_layout(h, x.shape[:-2])
+    return h
 
 
 def _gru_update(gi: torch.Tensor, gh: torch.Tensor, h: torch.Tensor) -> torch.Tensor:

@@ -12,7 +12,7 @@ import torch.nn as nn
 import torch.nn.functional as F
 
 from ...registry import mixers
-from ..grouped import GroupedLinear
+from ..grouped import GroupedLinear, laid_out_mlp
 from ..grouping import AgentGroups
 
 
@@ -28,10 +28,7 @@ class _Hypernet(nn.Module):
 
     def forward(self, s: torch.Tensor) -> torch.Tensor:
         """``(K, M, S)`` (copy-major) -> ``(K, M, out)``."""
-        x = s
-        for i, layer in enumerate(self.layers):
-            x = layer.forward_laid_out(x if i == 0 else F.relu(x))
-        return x
+        return laid_out_mlp(self.layers, s)
 
 
 @mixers.register("qmix")
