@@ -25,6 +25,9 @@ def validate(cfg: Mapping[str, Any], alg_name: str = "") -> None:
     for key in ("t_max", "test_nepisode", "batch_size", "buffer_size", "batch_size_run"):
         if key in cfg and (not isinstance(cfg[key], int) or cfg[key] <= 0):
             raise ConfigError(f"{key}: must be a positive integer, got {cfg[key]!r}")
+    for key in ("actor_preact_reg", "target_tau"):
+        if key in cfg and (isinstance(cfg[key], bool) or not isinstance(cfg[key], (int, float)) or cfg[key] < 0):
+            raise ConfigError(f"{key}: must be a number >= 0, got {cfg[key]!r}")
     if cfg.get("target_update_mode") not in (None, "hard", "soft"):
         raise ConfigError(f"target_update_mode: must be 'hard' or 'soft', got {cfg['target_update_mode']!r}")
     if cfg.get("checkpoint_path"):

@@ -92,19 +92,19 @@ class WeightedSumMixer(nn.Module):
 
 
 def capture_policy_output(mac, monkeypatch):
-    """Record π(o) of every differentiable ``mac`` forward and the gradient the actor loss sends it."""
+    """Record π(o) of every ``mac.policy`` call (the actor objectives' policy actions) and the
+    gradient the actor loss sends it."""
     outs: list[torch.Tensor] = []
     grads: list[torch.Tensor] = []
-    orig = mac.forward
+    orig = mac.policy
 
-    def forward(obs):
-        out = orig(obs)
-        if out.requires_grad:
-            outs.append(out)
-            out.register_hook(lambda g: grads.append(g.clone()))
-        return out
+    def policy(obs):
+        out, z = orig(obs)
+        outs.append(out)
+        out.register_hook(lambda g: grads.append(g.clone()))
+        return out, z
 
-    monkeypatch.setattr(mac, "forward", forward)
+    monkeypatch.setattr(mac, "policy", policy)
     return outs, grads
 
 
@@ -248,7 +248,7 @@ def test_actor_objective_uses_min_over_approximations(actor_update, actor_min):
     learner.critic = TableCritic(table, coef)
     learner.mixer = WeightedSumMixer(w1, w2)
 
-    obj = learner.actor_objective(batch)
+    obj, z = learner.actor_objective(batch)
 
     with torch.no_grad():
         pi = mac(batch.obs)[..., 0]  # (B, N)
@@ -280,7 +280,7 @@ def test_actor_step_changes_no_critic_or_mixer_weight(actor_update):
     grads = [p.grad.clone() for p in learner.critic_params]
     actor_before = snapshot(mac)
 
-    learner.actor_step(-learner.actor_objective(batch).mean())
+    learner.actor_step(learner.actor_loss(*learner.actor_objective(batch)))
 
     for m, b in zip(nets, before):
         assert same(m, b)

@@ -42,9 +42,17 @@ class ContinuousController(nn.Module):
         self.start_steps = int(cfg.start_steps)
         self.generator = torch.Generator().manual_seed(int(cfg.seed))
 
+    def _inputs(self, obs: torch.Tensor) -> torch.Tensor:
+        return add_agent_id(obs, self.n_agents) if self.obs_agent_id else obs
+
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
         """Deterministic actions π(o) for ``obs (..., N, F)`` -> ``(..., N, A)``."""
-        return self.actor(add_agent_id(obs, self.n_agents) if self.obs_agent_id else obs)
+        return self.actor(self._inputs(obs))
+
+    def policy(self, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """``(π(o), z)``: the actions and the actor's output before the tanh, ``π(o) = squash(z)``."""
+        z = self.actor.preactivation(self._inputs(obs))
+        return self.actor.squash(z), z
 
     def init_hidden(self, batch_size: int) -> None:  # feed-forward: nothing to reset
         pass

@@ -19,6 +19,15 @@ from ..modules.grouping import AgentGroups
 from ..registry import critics, mixers
 from .targets import adam, grad_step, soft_update
 
+# |tanh z| > 0.999 (tanh'(z) < 0.002): an action this close to the Box edge barely moves under
+# the actor's gradient; at |z| > 9 tanh(z) rounds to ±1 in float32 and the gradient is exactly 0
+SATURATED_Z = float(torch.atanh(torch.tensor(0.999)))
+
+
+def saturated_fraction(z: torch.Tensor) -> float:
+    """Fraction of action entries whose pre-tanh output is in tanh's flat zone."""
+    return (z.detach().abs() > SATURATED_Z).float().mean().item()
+
 
 class ActorCriticLearner:
     action_type = "continuous"
@@ -64,6 +73,21 @@ class ActorCriticLearner:
         """r + γ (1 − terminated) · next_q, broadcast over the trailing axes of ``next_q``."""
         shape = (-1,) + (1,) * (next_q.dim() - 1)
         return batch.reward.view(shape) + self.cfg.gamma * (1 - batch.terminated.view(shape)) * next_q
+
+    def policy(self, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """π(o) for an actor objective and its pre-tanh ``z``; notes the saturated fraction."""
+        actions, z = self.mac.policy(obs)
+        self.actor_saturated = saturated_fraction(z)
+        return actions, z
+
+    def actor_loss(self, objective: torch.Tensor, z: torch.Tensor) -> torch.Tensor:
+        """−E[J] + λ·E[z²] with λ = ``actor_preact_reg`` (0: the thesis's plain objective). The
+        penalty on the pre-tanh output, as in the MADDPG reference code's action regulariser,
+        keeps z out of tanh's flat zone, where the actor's gradient vanishes."""
+        loss = -objective.mean()
+        if self.cfg.actor_preact_reg:
+            loss = loss + self.cfg.actor_preact_reg * z.pow(2).mean()
+        return loss
 
     def critic_step(self, loss: torch.Tensor) -> float:
         return grad_step(self.critic_optimiser, self.critic_params, loss, self.cfg.critic_grad_norm_clip)

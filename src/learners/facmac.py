@@ -28,11 +28,12 @@ class FACMACLearner(ActorCriticLearner):
         critic_norm = self.critic_step(critic_loss)
 
         # actors, eq. 47: maximise Q_tot with all actions from the current policies
-        q_pi = self.mix(self.mixer, self.q_agents(self.critic, batch.obs, self.mac(batch.obs)), batch.state)[:, 0]
-        actor_loss = -q_pi.mean()
+        pi, z = self.policy(batch.obs)
+        q_pi = self.mix(self.mixer, self.q_agents(self.critic, batch.obs, pi), batch.state)[:, 0]
+        actor_loss = self.actor_loss(q_pi, z)
         actor_norm = self.actor_step(actor_loss)
 
         self.update_targets()
         self.n_updates += 1
         return {"critic_loss": critic_loss.item(), "actor_loss": actor_loss.item(), "q_taken_mean": q.mean().item(),
-                "critic_grad_norm": critic_norm, "actor_grad_norm": actor_norm}
+                "critic_grad_norm": critic_norm, "actor_grad_norm": actor_norm, "actor_saturated": self.actor_saturated}

@@ -53,12 +53,14 @@ class JAD3Learner(ActorCriticLearner):
                               batch.next_state)  # (B, 2[, N])
             return self.bootstrap(batch, next_q.min(dim=1).values)
 
-    def actor_objective(self, batch: TransitionBatch) -> torch.Tensor:
-        """eq. 54: min over approximations of Q_a (individual) or Q_tot (joint) at π(τ)."""
-        q = self.q_agents(self.critic, batch.obs, self.mac(batch.obs))  # (B, 2, N)
+    def actor_objective(self, batch: TransitionBatch) -> tuple[torch.Tensor, torch.Tensor]:
+        """eq. 54: min over approximations of Q_a (individual) or Q_tot (joint) at π(τ); and the
+        policy's pre-tanh output."""
+        pi, z = self.policy(batch.obs)
+        q = self.q_agents(self.critic, batch.obs, pi)  # (B, 2, N)
         if self.cfg.actor_update == "joint":
             q = self.mix(self.mixer, q, batch.state)  # (B, 2)
-        return q.min(dim=1).values if self.cfg.actor_min else q[:, 0]
+        return (q.min(dim=1).values if self.cfg.actor_min else q[:, 0]), z
 
     def train(self, batch: TransitionBatch, t_env: int) -> dict[str, float]:
         y = self.critic_target(batch, t_env)
@@ -68,8 +70,9 @@ class JAD3Learner(ActorCriticLearner):
         self.n_critic_updates += 1
 
         if self.n_critic_updates % self.cfg.policy_delay == 0:  # delayed actor and target updates
-            actor_loss = -self.actor_objective(batch).mean()
-            self.last_actor = {"actor_loss": actor_loss.item(), "actor_grad_norm": self.actor_step(actor_loss)}
+            actor_loss = self.actor_loss(*self.actor_objective(batch))
+            self.last_actor = {"actor_loss": actor_loss.item(), "actor_grad_norm": self.actor_step(actor_loss),
+                               "actor_saturated": self.actor_saturated}
             self.update_targets()
         self.n_updates += 1
         return {"critic_loss": critic_loss.item(), "q_taken_mean": q.mean().item(), "critic_grad_norm": critic_norm,

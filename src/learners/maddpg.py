@@ -43,12 +43,13 @@ class MADDPGLearner(ActorCriticLearner):
         critic_norm = self.critic_step(critic_loss)
 
         # actors, eq. 45: agent a's own action from its policy, the others' from the buffer
-        joint = own_action_joint(batch.actions, self.mac(batch.obs))  # (B, N, N·A)
+        pi, z = self.policy(batch.obs)
+        joint = own_action_joint(batch.actions, pi)  # (B, N, N·A)
         state = batch.state.unsqueeze(1).expand(-1, self.info.n_agents, -1)
-        actor_loss = -self.critic(state, joint).mean()
+        actor_loss = self.actor_loss(self.critic(state, joint), z)
         actor_norm = self.actor_step(actor_loss)
 
         self.update_targets()
         self.n_updates += 1
         return {"critic_loss": critic_loss.item(), "actor_loss": actor_loss.item(), "q_taken_mean": q.mean().item(),
-                "critic_grad_norm": critic_norm, "actor_grad_norm": actor_norm}
+                "critic_grad_norm": critic_norm, "actor_grad_norm": actor_norm, "actor_saturated": self.actor_saturated}

@@ -19,6 +19,7 @@ start_steps: 0
 actor_lr: 0.001
 critic_lr: 0.001
 actor_grad_norm_clip: 50.0
+actor_preact_reg: 0.0    # λ of a λ·E[z²] penalty on the pre-tanh actor output (0: off, as in the thesis)
 critic_grad_norm_clip: 50.0
 target_tau: 0.005
 batch_size: 100

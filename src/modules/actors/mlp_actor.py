@@ -13,7 +13,11 @@ from ..grouping import AgentGroups
 
 @agents.register("mlp_actor")
 class MLPActor(nn.Module):
-    """``π_a(o_a)`` for every agent in one batched forward: ``(..., N, in)`` -> ``(..., N, A)``."""
+    """``π_a(o_a)`` for every agent in one batched forward: ``(..., N, in)`` -> ``(..., N, A)``.
+
+    An actor for the continuous controller provides ``preactivation`` and ``squash`` with
+    ``forward = squash ∘ preactivation`` (the learners log saturation and may penalise ``z``).
+    """
 
     def __init__(self, input_dim: int, n_actions: int, groups: AgentGroups, hidden_dim: int = 64,
                  low: Sequence[float] = (-1.0,), high: Sequence[float] = (1.0,)) -> None:
@@ -26,5 +30,13 @@ class MLPActor(nn.Module):
         self.register_buffer("scale", (high_t - low_t) / 2, persistent=False)
         self.register_buffer("centre", (high_t + low_t) / 2, persistent=False)
 
+    def preactivation(self, inputs: torch.Tensor) -> torch.Tensor:
+        """``z``, the last layer's output before the tanh."""
+        return grouped_mlp([self.fc1, self.fc2, self.fc3], inputs)
+
+    def squash(self, z: torch.Tensor) -> torch.Tensor:
+        """``z`` -> the action Box: ``centre + scale · tanh(z)``."""
+        return self.centre + self.scale * torch.tanh(z)
+
     def forward(self, inputs: torch.Tensor) -> torch.Tensor:
-        return self.centre + self.scale * torch.tanh(grouped_mlp([self.fc1, self.fc2, self.fc3], inputs))
+        return self.squash(self.preactivation(inputs))
