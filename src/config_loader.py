@@ -1,7 +1,11 @@
-"""Config layering and validation: default.yaml <- envs/<name>.yaml <- algs/<name>.yaml <- overrides.
+"""Config layering and validation:
+default.yaml <- envs/<env>.yaml <- algs/<alg>.yaml [<- algs/<alg>/<env>.yaml] <- overrides.
 
-Every key a run may set is declared in one of the three YAML files; an override of an
-undeclared key, or of a value with the wrong type, is a ``ConfigError`` naming the key.
+``algs/<alg>/<env>.yaml``, when it exists, holds an algorithm's settings tuned for one env (the
+thesis tuned per task: the alg YAML holds its continuous-Pistonball settings, and e.g.
+``algs/jad3/swimmer_10x2.yaml`` its ManyAgent-Swimmer groups). Every key a run may set is
+declared in default/env/alg YAML; the tuned layer and the overrides may only change declared
+keys, keeping their types, else a ``ConfigError`` names the key (and file).
 """
 from __future__ import annotations
 
@@ -62,11 +66,36 @@ def merge(base: dict[str, Any], update: Mapping[str, Any]) -> dict[str, Any]:
     return out
 
 
+def tuned_path(alg: str, env: str) -> str | None:
+    """``config/algs/<alg>/<env>.yaml`` if both are given by name and the file exists."""
+    if not alg or not env or any(n.endswith((".yaml", ".yml")) or os.sep in n for n in (alg, env)):
+        return None
+    path = os.path.join(CONFIG_DIR, "algs", alg, f"{env}.yaml")
+    return path if os.path.isfile(path) else None
+
+
+def layer_paths(alg: str, env: str) -> list[str]:
+    """The YAML files ``load_layers`` merges, in order (for the run log)."""
+    paths = [os.path.join(CONFIG_DIR, "default.yaml"), resolve("envs", env, "--env-config"),
+             resolve("algs", alg, "--config")]
+    tuned = tuned_path(alg, env)
+    return paths + ([tuned] if tuned else [])
+
+
 def load_layers(alg: str, env: str) -> dict[str, Any]:
-    """default <- env <- alg, all keys declared by one of the three."""
+    """default <- env <- alg (all keys declared by one of the three) <- the alg's tuning for env."""
     cfg = read_yaml(os.path.join(CONFIG_DIR, "default.yaml"))
     cfg = merge(cfg, read_yaml(resolve("envs", env, "--env-config")))
-    return merge(cfg, read_yaml(resolve("algs", alg, "--config")))
+    cfg = merge(cfg, read_yaml(resolve("algs", alg, "--config")))
+    tuned = tuned_path(alg, env)
+    if tuned:
+        layer = read_yaml(tuned)
+        try:
+            check_overrides(cfg, layer)
+        except ConfigError as e:
+            raise ConfigError(f"{tuned}: {e}") from None
+        cfg = merge(cfg, layer)
+    return cfg
 
 
 def _type_ok(default: Any, value: Any) -> bool:

@@ -20,7 +20,7 @@ from sacred.arg_parser import get_config_updates
 from sacred.observers import FileStorageObserver
 from sacred.utils import apply_backspaces_and_linefeeds
 
-from decomarl.config_loader import ConfigError, build_config, load_layers
+from decomarl.config_loader import ConfigError, build_config, layer_paths, load_layers
 from decomarl.config_view import FrozenConfig
 from decomarl.registry import RegistryError, load_components
 from decomarl.validate import validate
@@ -89,6 +89,7 @@ def make_experiment(alg: str, env: str, layers: dict[str, Any]) -> Experiment:
         tb_dir = os.path.join(run_dir, "tb") if (run_dir and cfg.use_tensorboard) else None
         logger = Logger(console_logger(), _run, tb_dir)
         logger.console.info(f"run directory: {run_dir}")
+        logger.console.info("config layers: " + " <- ".join(os.path.relpath(p) for p in layer_paths(alg, env)))
         return run_experiment(cfg, logger, run_dir)
 
     return ex

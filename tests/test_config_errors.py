@@ -219,3 +219,60 @@ def test_frozen_config_is_read_only():
         cfg.env_args.n_pistons = 3
     with pytest.raises(AttributeError, match="no_such_key"):
         _ = cfg.no_such_key
+
+
+# ------------------------------------------------------------------------- algs/<alg>/<env>.yaml
+@pytest.fixture
+def config_copy(tmp_path, monkeypatch):
+    """A private copy of src/config that the loader reads, so tests can add tuned layers."""
+    import shutil
+
+    from decomarl import config_loader
+
+    dst = tmp_path / "config"
+    shutil.copytree(config_loader.CONFIG_DIR, dst)
+    monkeypatch.setattr(config_loader, "CONFIG_DIR", str(dst))
+    return dst
+
+
+def test_tuned_layer_goes_after_the_alg_and_before_overrides(config_copy):
+    from decomarl.config_loader import layer_paths
+
+    (config_copy / "algs" / "qmix").mkdir(exist_ok=True)
+    (config_copy / "algs" / "qmix" / "pistonball.yaml").write_text("grad_norm_clip: 7.0\nmixer_args:\n  mixing_embed_dim: 8\n")
+    cfg = build_config("qmix", "pistonball", {})
+    assert cfg["grad_norm_clip"] == 7.0                       # over algs/qmix.yaml's 50
+    from decomarl.config_loader import read_yaml
+
+    alg_mixer = read_yaml(str(config_copy / "algs" / "qmix.yaml"))["mixer_args"]
+    assert cfg["mixer_args"] == {**alg_mixer, "mixing_embed_dim": 8}  # siblings keep the alg's values
+    assert build_config("qmix", "pistonball", {"grad_norm_clip": 3.0})["grad_norm_clip"] == 3.0
+    assert build_config("vdn", "pistonball", {})["grad_norm_clip"] == 0.5   # no tuned file for vdn
+    assert layer_paths("qmix", "pistonball")[-1].endswith(os.path.join("algs", "qmix", "pistonball.yaml"))
+    assert len(layer_paths("vdn", "pistonball")) == 3
+
+
+@pytest.mark.parametrize("text, needle", [("bogus_key: 1\n", "bogus_key"), ("t_max: fast\n", "t_max")])
+def test_tuned_layer_with_bad_key_names_file_and_key(config_copy, text, needle):
+    (config_copy / "algs" / "qmix").mkdir(exist_ok=True)
+    (config_copy / "algs" / "qmix" / "pistonball.yaml").write_text(text)
+    with pytest.raises(ConfigError) as e:
+        build_config("qmix", "pistonball", {})
+    msg = str(e.value)
+    assert os.path.join("qmix", "pistonball.yaml") in msg and needle in msg and "\n" not in msg
+
+
+def shipped_tuned_layers() -> list[tuple[str, str]]:
+    from decomarl.config_loader import CONFIG_DIR
+
+    algs = os.path.join(CONFIG_DIR, "algs")
+    return [(a, f[:-5]) for a in sorted(os.listdir(algs)) if os.path.isdir(os.path.join(algs, a))
+            for f in sorted(os.listdir(os.path.join(algs, a))) if f.endswith(".yaml")]
+
+
+@pytest.mark.parametrize("alg, env", shipped_tuned_layers())
+def test_shipped_tuned_layers_are_valid(alg, env):
+    from decomarl.validate import validate
+
+    assert alg in available("algs") and env in available("envs")
+    validate(build_config(alg, env, {}), alg)

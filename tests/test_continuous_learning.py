@@ -101,7 +101,7 @@ def test_learns_continuous_pistonball_5(alg):
 def test_td3_learns_single_agent_swimmer_2x2():
     cfg = make_cfg("td3", "swimmer", {
         **QUIET, "save_model": False, "seed": 2, "env_args.max_episode_steps": 200, "t_max": 6000,
-        "test_interval": 2000, "log_interval": 10**6, "test_nepisode": 3, "batch_size_run": 1,
+        "test_interval": 2000, "log_interval": 10**6, "test_nepisode": 3, "batch_size_run": 1, "gamma": 0.99,
         "updates_per_round": 0, "buffer_size": 50000, "actor_hidden_dim": 64, "critic_hidden_dim": 64})
     assert cfg.single_agent_view
     rand = random_baseline(cfg, repeats=5)

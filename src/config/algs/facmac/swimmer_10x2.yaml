@@ -1,0 +1,3 @@
+# FACMAC on ManyAgent Swimmer 10x2 (SPEC §6, thesis §7.3): two actors (the first agent / the
+# other nine) and one shared critic.
+actor_groups: [[0], [1, 2, 3, 4, 5, 6, 7, 8, 9]]
