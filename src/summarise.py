@@ -10,6 +10,8 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import sys
+import time
 from datetime import datetime
 from typing import Any
 
@@ -30,13 +32,26 @@ def run_dirs(paths: list[str]) -> list[str]:
     return out
 
 
+class RunBeingWritten(Exception):
+    """A run file stayed invalid JSON over every retry (Sacred rewrites it while a run is live)."""
+
+
+def read_json(path: str, tries: int = 5, wait_s: float = 0.2) -> Any:
+    """``json.load`` that retries while a live run's file is half-written."""
+    for attempt in range(tries):
+        try:
+            with open(path) as f:
+                return json.load(f)
+        except json.JSONDecodeError:
+            if attempt == tries - 1:
+                raise RunBeingWritten(path) from None
+            time.sleep(wait_s)
+
+
 def summarise_run(path: str, threshold: float, group_by: list[str] = ()) -> dict[str, Any]:
-    with open(os.path.join(path, "metrics.json")) as f:
-        metrics = json.load(f)
-    with open(os.path.join(path, "config.json")) as f:
-        config = json.load(f)
-    with open(os.path.join(path, "run.json")) as f:
-        run = json.load(f)
+    metrics = read_json(os.path.join(path, "metrics.json"))
+    config = read_json(os.path.join(path, "config.json"))
+    run = read_json(os.path.join(path, "run.json"))
     test = metrics.get("test_return_mean", {"steps": [], "values": []})
     steps, values = test["steps"], test["values"]
     reached = next((s for s, v in zip(steps, values) if v >= threshold), None)
@@ -83,7 +98,10 @@ def main(argv: list[str] | None = None) -> None:
     args = ap.parse_args(argv)
     rows = []
     for p in run_dirs(args.paths):
-        rows.append(summarise_run(p, args.threshold, args.group_by))
+        try:
+            rows.append(summarise_run(p, args.threshold, args.group_by))
+        except RunBeingWritten as e:
+            print(f"decomarl.summarise: skipped {p}: {e} is not valid JSON (a live run writing it?)", file=sys.stderr)
     header = ["run", *args.group_by, "seed", "final", "last5", "best", f"first>={args.threshold:g}", "t_env", "wall_s"]
     table = [[r["run"], *r["group"], str(r["seed"]), f"{r['final']:.2f}", f"{r['last5']:.2f}", f"{r['best']:.2f}",
               str(r["first_reach"] or "-"), str(r["t_env"]), _wall(r["wall_s"])] for r in rows]

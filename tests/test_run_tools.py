@@ -53,6 +53,31 @@ def test_group_by_unknown_key_names_it(tmp_path):
         summarise.main([str(tmp_path), "--group-by", "env_args.nope"])
 
 
+def test_a_half_written_metrics_file_is_skipped_by_name_not_a_crash(tmp_path, capsys, monkeypatch):
+    monkeypatch.setattr(summarise.time, "sleep", lambda s: None)
+    _run(tmp_path, 1, 1, "individual", [0, 5000], [10.0, 90.0], 60)
+    live = _run(tmp_path, 2, 2, "individual", [0, 5000], [20.0, 40.0], 60)
+    with open(os.path.join(live, "metrics.json"), "w") as f:
+        f.write('{"test_return_mean": {"steps": [0, 50')  # Sacred caught mid-write
+    summarise.main([str(tmp_path)])
+    out, err = capsys.readouterr()
+    assert os.path.join(live, "metrics.json") in err and "skipped" in err
+    assert [line.split()[:4] for line in out.splitlines() if line.startswith("mean of")] == [["mean", "of", "1", "90.00"]]
+
+
+def test_read_json_retries_until_the_writer_finishes(tmp_path, monkeypatch):
+    path = tmp_path / "metrics.json"
+    path.write_text('{"a": [1,')
+    calls = []
+
+    def finish_writing(s):
+        calls.append(s)
+        path.write_text('{"a": [1, 2]}')
+
+    monkeypatch.setattr(summarise.time, "sleep", finish_writing)
+    assert summarise.read_json(str(path)) == {"a": [1, 2]} and len(calls) == 1
+
+
 def test_sweep_log_names_say_the_overrides_and_never_overwrite(tmp_path):
     from decomarl.sweep import log_path
 
