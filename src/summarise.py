@@ -3,7 +3,8 @@
 Prints one row per run (seed, final test return, mean of the last 5 tests, best, the first test
 step reaching ``--threshold``, wall-clock) and the mean over runs. ``--group-by actor_update``
 adds a column per config key and a mean per distinct value (e.g. JAD3 individual vs joint,
-which share one run folder).
+which share one run folder); a key that older runs predate shows as ``(unset)`` there.
+``--last actor_saturated critic_loss`` adds the last logged value of those metrics.
 """
 from __future__ import annotations
 
@@ -48,7 +49,10 @@ def read_json(path: str, tries: int = 5, wait_s: float = 0.2) -> Any:
             time.sleep(wait_s)
 
 
-def summarise_run(path: str, threshold: float, group_by: list[str] = ()) -> dict[str, Any]:
+UNSET = "(unset)"
+
+
+def summarise_run(path: str, threshold: float, group_by: list[str] = (), last: list[str] = ()) -> dict[str, Any]:
     metrics = read_json(os.path.join(path, "metrics.json"))
     config = read_json(os.path.join(path, "config.json"))
     run = read_json(os.path.join(path, "run.json"))
@@ -62,15 +66,16 @@ def summarise_run(path: str, threshold: float, group_by: list[str] = ()) -> dict
             "final": values[-1] if values else float("nan"), "best": max(values) if values else float("nan"),
             "last5": float(np.mean(values[-5:])) if values else float("nan"),
             "first_reach": reached, "t_env": steps[-1] if steps else 0, "wall_s": wall,
-            "group": tuple(str(config_value(config, k)) for k in group_by)}
+            "group": tuple(str(config_value(config, k)) for k in group_by),
+            "last": tuple(metrics[k]["values"][-1] if metrics.get(k, {}).get("values") else None for k in last)}
 
 
 def config_value(config: dict, key: str) -> Any:
-    """``config[key]``, with dotted keys for nested values (``env_args.n_pistons``)."""
+    """``config[key]``, with dotted keys for nested values (``env_args.n_pistons``); ``UNSET`` if absent."""
     value: Any = config
     for part in key.split("."):
         if not isinstance(value, dict) or part not in value:
-            raise SystemExit(f"decomarl.summarise: error: --group-by {key}: not in the run's config.json")
+            return UNSET
         value = value[part]
     return value
 
@@ -94,19 +99,29 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--threshold", type=float, default=90.0, help="test return whose first reach is reported")
     ap.add_argument("--group-by", nargs="+", default=[], metavar="KEY",
                     help="config keys (dotted for nested) to split the runs by")
+    ap.add_argument("--last", nargs="+", default=[], metavar="METRIC",
+                    help="logged metrics whose last value gets a column (e.g. actor_saturated)")
     ap.add_argument("--markdown", action="store_true", help="print a Markdown table")
     args = ap.parse_args(argv)
     rows = []
     for p in run_dirs(args.paths):
         try:
-            rows.append(summarise_run(p, args.threshold, args.group_by))
+            rows.append(summarise_run(p, args.threshold, args.group_by, args.last))
         except RunBeingWritten as e:
             print(f"decomarl.summarise: skipped {p}: {e} is not valid JSON (a live run writing it?)", file=sys.stderr)
-    header = ["run", *args.group_by, "seed", "final", "last5", "best", f"first>={args.threshold:g}", "t_env", "wall_s"]
+    for i, key in enumerate(args.group_by):
+        if rows and all(r["group"][i] == UNSET for r in rows):
+            raise SystemExit(f"decomarl.summarise: error: --group-by {key}: not in any run's config.json")
+    for i, key in enumerate(args.last):
+        if rows and all(r["last"][i] is None for r in rows):
+            raise SystemExit(f"decomarl.summarise: error: --last {key}: no run logged it")
+    header = ["run", *args.group_by, "seed", "final", "last5", "best", f"first>={args.threshold:g}", "t_env", "wall_s",
+              *args.last]
     table = [[r["run"], *r["group"], str(r["seed"]), f"{r['final']:.2f}", f"{r['last5']:.2f}", f"{r['best']:.2f}",
-              str(r["first_reach"] or "-"), str(r["t_env"]), _wall(r["wall_s"])] for r in rows]
+              str(r["first_reach"] or "-"), str(r["t_env"]), _wall(r["wall_s"]),
+              *("-" if v is None else f"{v:.3g}" for v in r["last"])] for r in rows]
     table += [[f"mean of {m['n']}", *g, "", f"{m['final']:.2f}", f"{m['last5']:.2f}", f"{m['best']:.2f}", "", "",
-               _wall(m["wall_s"])] for g, m in group_means(rows).items()]
+               _wall(m["wall_s"]), *[""] * len(args.last)] for g, m in group_means(rows).items()]
     print(format_table(header, table, args.markdown))
 
 

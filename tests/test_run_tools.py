@@ -49,8 +49,25 @@ def test_group_by_splits_runs_of_one_folder(tmp_path, capsys):
 
 def test_group_by_unknown_key_names_it(tmp_path):
     _run(tmp_path, 1, 1, "individual", [0], [1.0], 1)
-    with pytest.raises(SystemExit, match="--group-by env_args.nope"):
+    with pytest.raises(SystemExit, match="--group-by env_args.nope: not in any run"):
         summarise.main([str(tmp_path), "--group-by", "env_args.nope"])
+
+
+def test_group_by_a_key_older_runs_predate_shows_unset_and_last_metric_columns(tmp_path, capsys):
+    _run(tmp_path, 1, 1, "individual", [0, 5000], [10.0, 90.0], 60)
+    new = _run(tmp_path, 2, 1, "individual", [0, 5000], [20.0, 40.0], 60)
+    cfg = json.load(open(os.path.join(new, "config.json")))
+    json.dump({**cfg, "actor_preact_reg": 0.001}, open(os.path.join(new, "config.json"), "w"))
+    metrics = json.load(open(os.path.join(new, "metrics.json")))
+    json.dump({**metrics, "actor_saturated": {"steps": [0, 5000], "values": [0.5, 0.25]}},
+              open(os.path.join(new, "metrics.json"), "w"))
+    summarise.main([str(tmp_path), "--group-by", "actor_preact_reg", "--last", "actor_saturated", "--markdown"])
+    md = capsys.readouterr().out.splitlines()
+    assert md[0].endswith("| wall_s | actor_saturated |")
+    assert md[2].startswith(f"| {tmp_path}/1 | (unset) |") and md[2].endswith("| 60 | - |")
+    assert md[3].startswith(f"| {tmp_path}/2 | 0.001 |") and md[3].endswith("| 60 | 0.25 |")
+    with pytest.raises(SystemExit, match="--last nope"):
+        summarise.main([str(tmp_path), "--last", "nope"])
 
 
 def test_a_half_written_metrics_file_is_skipped_by_name_not_a_crash(tmp_path, capsys, monkeypatch):
