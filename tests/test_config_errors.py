@@ -272,7 +272,21 @@ def shipped_tuned_layers() -> list[tuple[str, str]]:
 
 @pytest.mark.parametrize("alg, env", shipped_tuned_layers())
 def test_shipped_tuned_layers_are_valid(alg, env):
+    from decomarl.registry import load_components
     from decomarl.validate import validate
 
+    load_components()
     assert alg in available("algs") and env in available("envs")
     validate(build_config(alg, env, {}), alg)
+
+
+def test_shipped_swimmer_tuning_reaches_the_config():
+    first_and_rest = [[0], [1, 2, 3, 4, 5, 6, 7, 8, 9]]
+    jad3 = build_config("jad3", "swimmer_10x2", {})
+    assert jad3["actor_groups"] == first_and_rest and jad3["critic_groups"] == first_and_rest
+    facmac = build_config("facmac", "swimmer_10x2", {})
+    assert facmac["actor_groups"] == first_and_rest and facmac["critic_groups"] == "shared"
+    assert build_config("jad3", "swimmer", {})["critic_groups"] == "individual"
+    assert {build_config(a, e, {})["target_tau"] for a in ("jad3", "facmac") for e in ("swimmer", "swimmer_10x2")} == {0.001}
+    assert build_config("jad3", "pistonball_continuous", {})["target_tau"] == 0.005  # the thesis's value elsewhere
+    assert build_config("td3", "swimmer", {})["gamma"] == 0.9999

@@ -1,3 +1,5 @@
 # FACMAC on ManyAgent Swimmer 10x2 (SPEC §6, thesis §7.3): two actors (the first agent / the
 # other nine) and one shared critic.
 actor_groups: [[0], [1, 2, 3, 4, 5, 6, 7, 8, 9]]
+# τ = 0.001 as on 2x2 (see algs/facmac/swimmer.yaml): with 0.005 Q_tot reached 1e6 in 100k steps.
+target_tau: 0.001

@@ -1,3 +1,6 @@
 # JAD3 on ManyAgent Swimmer 2x2 (SPEC §6, thesis §7.3): individual actor update with
 # independent (per-agent) critics, the setting with which all of the thesis's runs reached 200.
 critic_groups: individual
+# τ = 0.001, not the thesis's 0.005: with 0.005 and 1,000 updates per 8,000-step round the mixed
+# critic diverges here (critic loss to 1e12 in 100k steps); docs/results.md has the checks.
+target_tau: 0.001
