@@ -72,3 +72,20 @@ def test_negative_preact_reg_is_a_config_error():
     cfg = build_config("jad3", "pistonball_continuous", {"actor_preact_reg": -1.0})
     with pytest.raises(ConfigError, match="actor_preact_reg"):
         validate(cfg, "jad3")
+
+
+def test_an_actor_without_preactivation_is_a_clear_error(monkeypatch):
+    """A plugin actor with only ``forward`` is refused by name when the controller is built."""
+    from decomarl.registry import agents
+
+    class ForwardOnlyActor(torch.nn.Module):
+        def __init__(self, input_dim, n_actions, groups, hidden_dim=64, low=(-1.0,), high=(1.0,)):
+            super().__init__()
+            self.fc = torch.nn.Linear(input_dim, n_actions)
+
+        def forward(self, x):
+            return torch.tanh(self.fc(x))
+
+    monkeypatch.setitem(agents._items, "forward_only", ForwardOnlyActor)
+    with pytest.raises(ValueError, match="actor: 'forward_only' must define preactivation"):
+        build("jad3", {"actor": "forward_only"})

@@ -14,12 +14,19 @@ def table(path, *extra):
     return out.replace(R + "/", "").strip()
 
 
-def swimmer_rows():
-    rows = ["| env | method | seed | groups (actor / critic) | τ | tests every 20k steps and at the end (104k) | best | final critic loss | final Q_tot mean | wall-clock |",
-            "|---|---|---:|---|---:|---|---:|---:|---:|---:|"]
+def groups(c, k):
+    v = c[k]
+    return v if v in ("shared", "individual") else "[[0],[1..9]]"
+
+
+def swimmer_rows(root=R, checks=False):
+    """One row per Swimmer run under ``root``: settings, test returns, critic loss, Q_tot, saturation."""
+    head = "| env | method | seed | groups (actor / critic) | τ | " + ("critic clip | mixer | λ | " if checks else "") + \
+        "tests every 20k steps and at the end (104k) | best | final critic loss | final Q_tot mean | final saturated | wall-clock |"
+    rows = [head, "|" + "---|" * 5 + "---:|" * (3 if checks else 0) + "---|" + "---:|" * 5]
     for env in ("swimmer", "swimmer_10x2"):
         for alg in ("jad3", "facmac"):
-            d = os.path.join(R, env, alg)
+            d = os.path.join(root, env, alg)
             if not os.path.isdir(d):
                 continue
             for rid in sorted((x for x in os.listdir(d) if x.isdigit()), key=int):
@@ -30,20 +37,27 @@ def swimmer_rows():
                 c = json.load(open(os.path.join(p, "config.json")))
                 run = json.load(open(os.path.join(p, "run.json")))
                 v = m["test_return_mean"]["values"]
-                wall = run.get("result", {}) if isinstance(run.get("result"), dict) else {}
-                wall_s = wall.get("wall_clock_s")
-                g = lambda k: "shared" if c[k] == "shared" else ("individual" if c[k] == "individual" else "[[0],[1..9]]")
-                rows.append(f"| {env} | {alg} | {c['seed']} | {g('actor_groups')} / {g('critic_groups')} | {c['target_tau']} | "
-                            + " / ".join(f"{x:.1f}" for x in v) + f" | {max(v):.1f} | {m['critic_loss']['values'][-1]:.3g} | "
-                            + f"{m['q_taken_mean']['values'][-1]:.3g} | " + (f"{wall_s:.0f} s" if wall_s else "stopped") + " |")
+                result = run.get("result") if isinstance(run.get("result"), dict) else {}
+                wall_s = result.get("wall_clock_s")
+                sat = m.get("actor_saturated", {}).get("values")
+                extra = (f"{c['critic_grad_norm_clip']:g} | {c['mixer_args']['mixing_embed_dim']} | "
+                         f"{c.get('actor_preact_reg', 0):g} | ") if checks else ""
+                rows.append(f"| {env} | {alg} | {c['seed']} | {groups(c, 'actor_groups')} / {groups(c, 'critic_groups')} | "
+                            f"{c['target_tau']} | {extra}" + " / ".join(f"{x:.1f}" for x in v) + f" | {max(v):.1f} | "
+                            f"{m['critic_loss']['values'][-1]:.3g} | {m['q_taken_mean']['values'][-1]:.3g} | "
+                            + (f"{sat[-1]:.2f}" if sat else "-") + " | "
+                            + (f"{wall_s:.0f} s" if wall_s else "stopped") + " |")
     return "\n".join(rows)
 
 
 PB = os.path.join(R, "pistonball_continuous")
-parts = ["### JAD3 (individual and joint actor update)", table(os.path.join(PB, "jad3"), "--group-by", "actor_update")]
+LAST = ["--last", "actor_saturated", "actor_grad_norm"]
+parts = ["### JAD3 (individual and joint actor update)",
+         table(os.path.join(PB, "jad3"), "--group-by", "actor_update", "actor_preact_reg", *LAST)]
 for alg, name in (("facmac", "FACMAC"), ("iql_continuous", "continuous IQL"), ("maddpg", "MADDPG"), ("td3", "TD3 (single-agent view)")):
     if os.path.isdir(os.path.join(PB, alg)):
-        parts += [f"### {name}", table(os.path.join(PB, alg))]
+        by = ["--group-by", "actor_preact_reg"] if alg in ("facmac", "maddpg") else []
+        parts += [f"### {name}", table(os.path.join(PB, alg), *by, *LAST)]
 text = "\n\n".join(parts)
 doc = os.path.join(ROOT, "docs/results.md")
 s = open(doc).read()
@@ -51,6 +65,10 @@ a, b = "<!-- issue3-pistonball -->", "<!-- /issue3-pistonball -->"
 s = s[: s.index(a) + len(a)] + "\n" + text + "\n" + s[s.index(b):]
 a, b = "<!-- issue3-swimmer -->", "<!-- /issue3-swimmer -->"
 s = s[: s.index(a) + len(a)] + "\n" + swimmer_rows() + "\n" + s[s.index(b):]
+CHECKS = os.path.join(ROOT, "results/checks/sacred")
+a, b = "<!-- issue3-swimmer-checks -->", "<!-- /issue3-swimmer-checks -->"
+if os.path.isdir(CHECKS) and a in s:
+    s = s[: s.index(a) + len(a)] + "\n" + swimmer_rows(CHECKS, checks=True) + "\n" + s[s.index(b):]
 open(doc, "w").write(s)
 print(text)
 print(swimmer_rows())

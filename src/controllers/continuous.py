@@ -35,6 +35,10 @@ class ContinuousController(nn.Module):
         self.actor = agents.get(cfg.actor)(self.input_dim + self.n_agents * self.obs_agent_id, self.action_dim,
                                            groups, hidden_dim=cfg.actor_hidden_dim,
                                            low=info.action_low, high=info.action_high)
+        for method in ("preactivation", "squash"):  # the learners read the pre-tanh output
+            if not callable(getattr(self.actor, method, None)):
+                raise ValueError(f"actor: '{cfg.actor}' must define {method}() for the continuous controller "
+                                 f"(forward = squash(preactivation(inputs)))")
         self.register_buffer("low", torch.tensor(info.action_low, dtype=torch.float32), persistent=False)
         self.register_buffer("high", torch.tensor(info.action_high, dtype=torch.float32), persistent=False)
         anneal = int(cfg.sigma_anneal_time) or int(cfg.t_max)  # 0: over the whole run

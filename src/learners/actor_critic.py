@@ -45,6 +45,7 @@ class ActorCriticLearner:
         self.actor_optimiser = adam(self.actor_params, cfg.actor_lr)
         self.critic_optimiser = adam(self.critic_params, cfg.critic_lr)
         self.n_updates = 0
+        self.actor_saturated = float("nan")  # set by each actor objective's policy()
 
     def build_critic(self, mac: Any, info: EnvInfo, cfg: Any) -> tuple[nn.Module, nn.Module | None]:
         """Per-agent critics Q_a(o_a[, id], u_a) (``n_approx`` copies) and the mixer, if any."""
