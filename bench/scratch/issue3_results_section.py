@@ -57,7 +57,8 @@ parts = ["### JAD3 (individual and joint actor update)",
 for alg, name in (("facmac", "FACMAC"), ("iql_continuous", "continuous IQL"), ("maddpg", "MADDPG"), ("td3", "TD3 (single-agent view)")):
     if os.path.isdir(os.path.join(PB, alg)):
         by = ["--group-by", "actor_preact_reg"] if alg in ("facmac", "maddpg") else []
-        parts += [f"### {name}", table(os.path.join(PB, alg), *by, *LAST)]
+        last = LAST if alg in ("facmac", "maddpg") else ["--last", "actor_grad_norm"]  # runs before the saturation log
+        parts += [f"### {name}", table(os.path.join(PB, alg), *by, *last)]
 text = "\n\n".join(parts)
 doc = os.path.join(ROOT, "docs/results.md")
 s = open(doc).read()
