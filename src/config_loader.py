@@ -84,16 +84,16 @@ def layer_paths(alg: str, env: str) -> list[str]:
 
 def load_layers(alg: str, env: str) -> dict[str, Any]:
     """default <- env <- alg (all keys declared by one of the three) <- the alg's tuning for env."""
-    cfg = read_yaml(os.path.join(CONFIG_DIR, "default.yaml"))
-    cfg = merge(cfg, read_yaml(resolve("envs", env, "--env-config")))
-    cfg = merge(cfg, read_yaml(resolve("algs", alg, "--config")))
-    tuned = tuned_path(alg, env)
-    if tuned:
-        layer = read_yaml(tuned)
+    default, env_path, alg_path, *tuned = layer_paths(alg, env)
+    cfg: dict[str, Any] = {}
+    for path in (default, env_path, alg_path):
+        cfg = merge(cfg, read_yaml(path))
+    for path in tuned:  # may only change keys the three above declare
+        layer = read_yaml(path)
         try:
             check_overrides(cfg, layer)
         except ConfigError as e:
-            raise ConfigError(f"{tuned}: {e}") from None
+            raise ConfigError(f"{path}: {e}") from None
         cfg = merge(cfg, layer)
     return cfg
 

@@ -45,7 +45,6 @@ class ActorCriticLearner:
         self.actor_optimiser = adam(self.actor_params, cfg.actor_lr)
         self.critic_optimiser = adam(self.critic_params, cfg.critic_lr)
         self.n_updates = 0
-        self.actor_saturated = float("nan")  # set by each actor objective's policy()
 
     def build_critic(self, mac: Any, info: EnvInfo, cfg: Any) -> tuple[nn.Module, nn.Module | None]:
         """Per-agent critics Q_a(o_a[, id], u_a) (``n_approx`` copies) and the mixer, if any."""
@@ -74,12 +73,6 @@ class ActorCriticLearner:
         """r + γ (1 − terminated) · next_q, broadcast over the trailing axes of ``next_q``."""
         shape = (-1,) + (1,) * (next_q.dim() - 1)
         return batch.reward.view(shape) + self.cfg.gamma * (1 - batch.terminated.view(shape)) * next_q
-
-    def policy(self, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        """π(o) for an actor objective and its pre-tanh ``z``; notes the saturated fraction."""
-        actions, z = self.mac.policy(obs)
-        self.actor_saturated = saturated_fraction(z)
-        return actions, z
 
     def actor_loss(self, objective: torch.Tensor, z: torch.Tensor) -> torch.Tensor:
         """−E[J] + λ·E[z²] with λ = ``actor_preact_reg`` (0: the thesis's plain objective). The

@@ -11,7 +11,7 @@ import torch.nn.functional as F
 
 from ..components.transition_buffer import TransitionBatch
 from ..registry import learners
-from .actor_critic import ActorCriticLearner
+from .actor_critic import ActorCriticLearner, saturated_fraction
 
 
 @learners.register("facmac")
@@ -28,7 +28,7 @@ class FACMACLearner(ActorCriticLearner):
         critic_norm = self.critic_step(critic_loss)
 
         # actors, eq. 47: maximise Q_tot with all actions from the current policies
-        pi, z = self.policy(batch.obs)
+        pi, z = self.mac.policy(batch.obs)
         q_pi = self.mix(self.mixer, self.q_agents(self.critic, batch.obs, pi), batch.state)[:, 0]
         actor_loss = self.actor_loss(q_pi, z)
         actor_norm = self.actor_step(actor_loss)
@@ -36,4 +36,4 @@ class FACMACLearner(ActorCriticLearner):
         self.update_targets()
         self.n_updates += 1
         return {"critic_loss": critic_loss.item(), "actor_loss": actor_loss.item(), "q_taken_mean": q.mean().item(),
-                "critic_grad_norm": critic_norm, "actor_grad_norm": actor_norm, "actor_saturated": self.actor_saturated}
+                "critic_grad_norm": critic_norm, "actor_grad_norm": actor_norm, "actor_saturated": saturated_fraction(z)}

@@ -19,7 +19,7 @@ from ..components.transition_buffer import TransitionBatch
 from ..envs.base import EnvInfo
 from ..registry import learners
 from ..utils.schedules import LinearSchedule
-from .actor_critic import ActorCriticLearner
+from .actor_critic import ActorCriticLearner, saturated_fraction
 
 
 def target_policy_noise(actions: torch.Tensor, sigma: float, clip: float, generator: torch.Generator) -> torch.Tensor:
@@ -56,7 +56,7 @@ class JAD3Learner(ActorCriticLearner):
     def actor_objective(self, batch: TransitionBatch) -> tuple[torch.Tensor, torch.Tensor]:
         """eq. 54: min over approximations of Q_a (individual) or Q_tot (joint) at π(τ); and the
         policy's pre-tanh output."""
-        pi, z = self.policy(batch.obs)
+        pi, z = self.mac.policy(batch.obs)
         q = self.q_agents(self.critic, batch.obs, pi)  # (B, 2, N)
         if self.cfg.actor_update == "joint":
             q = self.mix(self.mixer, q, batch.state)  # (B, 2)
@@ -70,9 +70,10 @@ class JAD3Learner(ActorCriticLearner):
         self.n_critic_updates += 1
 
         if self.n_critic_updates % self.cfg.policy_delay == 0:  # delayed actor and target updates
-            actor_loss = self.actor_loss(*self.actor_objective(batch))
+            objective, z = self.actor_objective(batch)
+            actor_loss = self.actor_loss(objective, z)
             self.last_actor = {"actor_loss": actor_loss.item(), "actor_grad_norm": self.actor_step(actor_loss),
-                               "actor_saturated": self.actor_saturated}
+                               "actor_saturated": saturated_fraction(z)}
             self.update_targets()
         self.n_updates += 1
         return {"critic_loss": critic_loss.item(), "q_taken_mean": q.mean().item(), "critic_grad_norm": critic_norm,

@@ -15,7 +15,7 @@ import torch.nn.functional as F
 from ..components.transition_buffer import TransitionBatch
 from ..envs.base import EnvInfo
 from ..registry import critics, learners
-from .actor_critic import ActorCriticLearner
+from .actor_critic import ActorCriticLearner, saturated_fraction
 
 
 def own_action_joint(buffer_actions: torch.Tensor, policy_actions: torch.Tensor) -> torch.Tensor:
@@ -43,7 +43,7 @@ class MADDPGLearner(ActorCriticLearner):
         critic_norm = self.critic_step(critic_loss)
 
         # actors, eq. 45: agent a's own action from its policy, the others' from the buffer
-        pi, z = self.policy(batch.obs)
+        pi, z = self.mac.policy(batch.obs)
         joint = own_action_joint(batch.actions, pi)  # (B, N, N·A)
         state = batch.state.unsqueeze(1).expand(-1, self.info.n_agents, -1)
         actor_loss = self.actor_loss(self.critic(state, joint), z)
@@ -52,4 +52,4 @@ class MADDPGLearner(ActorCriticLearner):
         self.update_targets()
         self.n_updates += 1
         return {"critic_loss": critic_loss.item(), "actor_loss": actor_loss.item(), "q_taken_mean": q.mean().item(),
-                "critic_grad_norm": critic_norm, "actor_grad_norm": actor_norm, "actor_saturated": self.actor_saturated}
+                "critic_grad_norm": critic_norm, "actor_grad_norm": actor_norm, "actor_saturated": saturated_fraction(z)}
