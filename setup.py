@@ -2,7 +2,7 @@
 from setuptools import setup
 
 PACKAGES = ["decomarl"] + [f"decomarl.{p}" for p in (
-    "envs", "modules", "modules.agents", "modules.mixers", "modules.critics", "learners",
+    "envs", "modules", "modules.actors", "modules.agents", "modules.mixers", "modules.critics", "learners",
     "controllers", "runners", "components", "utils")]
 
 setup(
@@ -11,7 +11,7 @@ setup(
     description="Cooperative MARL for tasks whose large action is split among agents",
     packages=PACKAGES,
     package_dir={"decomarl": "src"},
-    package_data={"decomarl": ["config/*.yaml", "config/algs/*.yaml", "config/envs/*.yaml"]},
+    package_data={"decomarl": ["config/*.yaml", "config/algs/*.yaml", "config/algs/*/*.yaml", "config/envs/*.yaml"]},
     python_requires=">=3.10",
     install_requires=[
         "torch==2.13.0",

@@ -36,6 +36,9 @@ class FrozenConfig(Mapping[str, Any]):
     def __repr__(self) -> str:
         return f"FrozenConfig({self.to_dict()!r})"
 
+    def __reduce__(self) -> tuple:  # copy/deepcopy/pickle rebuild it from plain data
+        return (FrozenConfig, (self.to_dict(),))
+
 
 def _freeze(v: Any) -> Any:
     if isinstance(v, Mapping):

@@ -13,19 +13,20 @@ T = collections.defaultdict(float)
 def tick(name, t0):
     t = time.perf_counter(); T[name] += t - t0; return t
 n = 300
+BS = int(sys.argv[3]) if len(sys.argv) > 3 else 100
 for it in range(n + 20):
     if it == 20: T.clear()
     t = time.perf_counter()
-    batch = exp.buffer.sample(100); t = tick("sample", t)
+    batch = exp.buffer.sample(BS); t = tick("sample", t)
     y = L.critic_target(batch, 0); t = tick("target", t)
     q = L.mix(L.mixer, L.q_agents(L.critic, batch.obs, batch.actions), batch.state); t = tick("critic fwd", t)
     loss = F.mse_loss(q[:, 0], y) + F.mse_loss(q[:, 1], y); t = tick("loss", t)
-    L.critic_optimiser.zero_grad(set_to_none=True); loss.backward(); t = tick("critic bwd", t)
-    torch.nn.utils.clip_grad_norm_(L.critic_params, 500); t = tick("critic clip", t)
+    L.critic_weights.zero_grad(); loss.backward(); t = tick("critic bwd", t)
+    L.critic_weights.clip_grad_norm_(500); t = tick("critic clip", t)
     L.critic_optimiser.step(); t = tick("critic adam", t)
-    a = -L.actor_objective(batch).mean(); t = tick("actor fwd", t)
-    L.actor_optimiser.zero_grad(set_to_none=True); a.backward(inputs=L.actor_params); t = tick("actor bwd", t)
-    torch.nn.utils.clip_grad_norm_(L.actor_params, 500); t = tick("actor clip", t)
+    a = -L.actor_objective(batch)[0].mean(); t = tick("actor fwd", t)
+    L.actor_weights.zero_grad(); a.backward(inputs=L.actor_params); t = tick("actor bwd", t)
+    L.actor_weights.clip_grad_norm_(500); t = tick("actor clip", t)
     L.actor_optimiser.step(); t = tick("actor adam", t)
     L.update_targets(); t = tick("targets", t)
 tot = sum(T.values())

@@ -3,6 +3,8 @@
 ``n_approx`` complete critic+mixer approximations are kept (JAD3/TD3: 2). The critic computes
 every approximation of every Q_a in one batched forward, ``(B, n_approx, N)``, and the mixer
 mixes every approximation with its own weights in one batched forward, ``(B, n_approx)``.
+The actor's and the critic's (+mixer's) parameters, and their targets', each live in one flat
+buffer (``FlatParameters``), so Adam, the clip and the Polyak update are one op apiece.
 """
 from __future__ import annotations
 
@@ -17,7 +19,8 @@ from ..controllers.continuous import add_agent_id
 from ..envs.base import EnvInfo
 from ..modules.grouping import AgentGroups
 from ..registry import critics, mixers
-from .targets import adam, grad_step, soft_update
+from .flat_params import FlatParameters
+from .targets import adam
 
 # |tanh z| > 0.999 (tanh'(z) < 0.002): an action this close to the Box edge barely moves under
 # the actor's gradient; at |z| > 9 tanh(z) rounds to ±1 in float32 and the gradient is exactly 0
@@ -40,10 +43,13 @@ class ActorCriticLearner:
         self.critic, self.mixer = self.build_critic(mac, info, cfg)
         self.target_critic = copy.deepcopy(self.critic)
         self.target_mixer = copy.deepcopy(self.mixer)
-        self.actor_params = list(mac.parameters())
-        self.critic_params = list(self.critic.parameters()) + (list(self.mixer.parameters()) if self.mixer else [])
-        self.actor_optimiser = adam(self.actor_params, cfg.actor_lr)
-        self.critic_optimiser = adam(self.critic_params, cfg.critic_lr)
+        self.actor_weights = FlatParameters([mac])
+        self.critic_weights = FlatParameters([self.critic, self.mixer])
+        self.target_actor_weights = FlatParameters([self.target_mac], grads=False)
+        self.target_critic_weights = FlatParameters([self.target_critic, self.target_mixer], grads=False)
+        self.actor_params, self.critic_params = self.actor_weights.leaves, self.critic_weights.leaves
+        self.actor_optimiser = adam([self.actor_weights.flat], cfg.actor_lr, fused=True)
+        self.critic_optimiser = adam([self.critic_weights.flat], cfg.critic_lr, fused=True)
         self.n_updates = 0
 
     def build_critic(self, mac: Any, info: EnvInfo, cfg: Any) -> tuple[nn.Module, nn.Module | None]:
@@ -84,20 +90,18 @@ class ActorCriticLearner:
         return loss
 
     def critic_step(self, loss: torch.Tensor) -> float:
-        return grad_step(self.critic_optimiser, self.critic_params, loss, self.cfg.critic_grad_norm_clip)
+        return self.critic_weights.grad_step(self.critic_optimiser, loss, self.cfg.critic_grad_norm_clip)
 
     def actor_step(self, loss: torch.Tensor) -> float:
         """Gradients flow into the actor parameters only; no critic or mixer weight changes."""
-        return grad_step(self.actor_optimiser, self.actor_params, loss, self.cfg.actor_grad_norm_clip,
-                         only_params=True)
+        return self.actor_weights.grad_step(self.actor_optimiser, loss, self.cfg.actor_grad_norm_clip,
+                                            only_these=True)
 
     def update_targets(self) -> None:
         """Polyak: target ← (1 − τ)·target + τ·online, for actors, critics and mixers."""
         tau = self.cfg.target_tau
-        soft_update(self.target_mac, self.mac, tau)
-        soft_update(self.target_critic, self.critic, tau)
-        if self.mixer is not None:
-            soft_update(self.target_mixer, self.mixer, tau)
+        self.target_actor_weights.lerp_towards(self.actor_weights, tau)
+        self.target_critic_weights.lerp_towards(self.critic_weights, tau)
 
     # --- checkpoints -------------------------------------------------------------------------
     def _modules(self) -> dict[str, Any]:
@@ -112,6 +116,7 @@ class ActorCriticLearner:
         return {**{k: m.state_dict() for k, m in self._modules().items()}, "n_updates": self.n_updates}
 
     def load_state_dict(self, d: dict) -> None:
+        flat_layout = {"actor_optimiser": self.actor_weights, "critic_optimiser": self.critic_weights}
         for k, m in self._modules().items():
-            m.load_state_dict(d[k])
+            m.load_state_dict(flat_layout[k].optimiser_state(d[k]) if k in flat_layout else d[k])
         self.n_updates = d["n_updates"]

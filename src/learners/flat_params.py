@@ -1,0 +1,90 @@
+"""Parameters of several modules kept in one contiguous buffer, their gradients in another.
+
+Small networks on CPU pay ~8 µs per torch op, so an Adam step, a gradient-norm clip and a
+Polyak update over ~20 tensors cost more than the arithmetic. With the parameters laid out
+in one buffer each of these is a single op on ``flat``. The modules keep their own
+``nn.Parameter`` leaves: autograd, ``state_dict`` and ``load_state_dict`` see no change; only
+the storage moves.
+
+Gradients accumulate in place into ``flat.grad`` through per-leaf views. So clear them with
+``zero_grad`` here, never with ``set_to_none`` (``module.zero_grad()``, ``optimizer.zero_grad()``),
+which would cut a leaf's gradient off the buffer.
+"""
+from __future__ import annotations
+
+from typing import Iterable
+
+import torch
+import torch.nn as nn
+
+
+class FlatParameters:
+    """``flat``: every parameter of ``modules`` (``None`` entries skipped) in one 1-D
+    ``nn.Parameter``; ``leaves``: the modules' own parameters, now views into it."""
+
+    def __init__(self, modules: Iterable[nn.Module | None], grads: bool = True) -> None:
+        self.leaves = [p for m in modules if m is not None for p in m.parameters()]
+        with torch.no_grad():
+            data = torch.cat([p.reshape(-1) for p in self.leaves]) if self.leaves else torch.zeros(0)
+        self.flat = nn.Parameter(data)
+        if grads:
+            self.flat.grad = torch.zeros_like(data)
+        offset = 0
+        for p in self.leaves:
+            n = p.numel()
+            p.data = self.flat.data[offset:offset + n].view_as(p)
+            if grads:
+                p.grad = self.flat.grad[offset:offset + n].view_as(p)
+            offset += n
+
+    def zero_grad(self) -> None:
+        self.flat.grad.zero_()
+
+    def grads_linked(self) -> bool:
+        """Whether every leaf's gradient is still a view into ``flat.grad``."""
+        base = self.flat.grad.untyped_storage().data_ptr()
+        return all(p.grad is not None and p.grad.untyped_storage().data_ptr() == base for p in self.leaves)
+
+    def grad_step(self, optimiser: torch.optim.Optimizer, loss: torch.Tensor, clip: float,
+                  only_these: bool = False) -> float:
+        """Backward, clip the gradient norm, step ``optimiser`` (built on ``[flat]``); returns the
+        pre-clip norm. ``only_these``: gradients flow into these leaves alone (an actor step
+        through a critic leaves the critic's gradients untouched)."""
+        self.zero_grad()
+        loss.backward(inputs=self.leaves if only_these else None)
+        norm = self.clip_grad_norm_(clip)
+        optimiser.step()
+        return float(norm)
+
+    @torch.no_grad()
+    def clip_grad_norm_(self, max_norm: float) -> torch.Tensor:
+        """``torch.nn.utils.clip_grad_norm_`` on the one flat gradient: g ← g·min(1, max_norm /
+        (‖g‖ + 1e-6)); returns ‖g‖ before clipping."""
+        norm = torch.linalg.vector_norm(self.flat.grad)
+        self.flat.grad.mul_((max_norm / (norm + 1e-6)).clamp_(max=1.0))
+        return norm
+
+    @torch.no_grad()
+    def lerp_towards(self, online: "FlatParameters", tau: float) -> None:
+        """Polyak: self ← (1 − τ)·self + τ·online, one op for all parameters."""
+        self.flat.lerp_(online.flat, tau)
+
+    def optimiser_state(self, saved: dict) -> dict:
+        """A saved optimiser state in this one-tensor layout. A state saved per parameter tensor
+        (checkpoints written before flat parameters) has its per-tensor entries concatenated
+        in parameter order; a state already flat is returned as it is."""
+        params = saved["param_groups"][0]["params"]
+        if len(saved["param_groups"]) != 1 or len(params) == 1 or not saved["state"]:
+            return saved
+        if len(params) != len(self.leaves):
+            raise ValueError(f"optimiser state: saved for {len(params)} parameter tensors, this network has "
+                             f"{len(self.leaves)}")
+        per_tensor = [saved["state"][i] for i in params]
+        state = {}
+        for key, first in per_tensor[0].items():
+            if first.dim() == 0:  # Adam's step count: the same for every tensor
+                state[key] = first
+            else:
+                state[key] = torch.cat([s[key].reshape(-1) for s in per_tensor])
+        group = {**saved["param_groups"][0], "params": [0]}
+        return {"state": {0: state}, "param_groups": [group]}
