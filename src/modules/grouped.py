@@ -82,12 +82,12 @@ def grouped_mlp(layers: Sequence[GroupedLinear], x: torch.Tensor,
 
     All layers must share the first layer's groups.
     """
-    if layers[0].n_groups == 1:
+    if layers[0].n_groups == 1:  # plain linear maps on a 2-D view: bias fused into addmm
+        lead, h = x.shape[:-1], x.reshape(-1, x.shape[-1])
         for i, layer in enumerate(layers):
-            x = x @ layer.weight[0] if i == 0 else activation(x) @ layer.weight[0]
-            if layer.bias is not None:
-                x = x + layer.bias[0]
-        return x
+            h = h if i == 0 else activation(h)
+            h = h @ layer.weight[0] if layer.bias is None else torch.addmm(layer.bias[0], h, layer.weight[0])
+        return h.view(*lead, h.shape[-1])
     return layers[0].from_layout(laid_out_mlp(layers, layers[0].to_layout(x), activation), x.shape[:-2])
 
 

@@ -27,7 +27,8 @@ class AgentCritic(nn.Module):
 
     def forward(self, obs: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
         x = torch.cat([obs, actions], dim=-1)
-        if self.copies > 1:
-            x = x.repeat(*([1] * (x.dim() - 2)), self.copies, 1)  # (..., copies·N, in)
+        if self.copies > 1:  # (..., copies·N, in), copy-major; expand + reshape is one copy (repeat is slower)
+            x = x.unsqueeze(-3).expand(*x.shape[:-2], self.copies, *x.shape[-2:]).reshape(
+                *x.shape[:-2], self.copies * x.shape[-2], x.shape[-1])
         q = grouped_mlp([self.fc1, self.fc2, self.fc3], x)
         return q.reshape(*obs.shape[:-2], self.copies, self.n_agents)
