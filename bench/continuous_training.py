@@ -5,7 +5,7 @@ isolation (batch 100 from a filled buffer), the whole training loop's env steps/
 ratio of the whole loop to what the env rate and update rate allow together:
     allowed = 1 / (1/env_rate + update_to_data/update_rate).
 
-    python bench/continuous_training.py [--steps 3000] [--envs pistonball_continuous swimmer_10x2]
+    python bench/continuous_training.py [--steps 3000] [--envs pistonball_continuous swimmer_10x2] [--threads 1]
 """
 from __future__ import annotations
 
@@ -77,16 +77,17 @@ def main() -> None:
     ap.add_argument("--steps", type=int, default=3000, help="env steps for the env and loop timings")
     ap.add_argument("--updates", type=int, default=500)
     ap.add_argument("--envs", nargs="+", default=["pistonball_continuous", "swimmer_10x2"])
+    ap.add_argument("--threads", type=int, default=1, help="torch_threads of the run")
     args = ap.parse_args()
     for env in args.envs:
         # one env in-process and one update per new transition: the thesis's Pistonball rule
-        exp = experiment("jad3", env, {"batch_size_run": 1, "updates_per_round": 0})
+        exp = experiment("jad3", env, {"batch_size_run": 1, "updates_per_round": 0, "torch_threads": args.threads})
         env_r = raw_env_rate(exp, args.steps)
         upd_r = update_rate(exp, args.updates)
         loop_r, utd = loop_rate(exp, args.steps)
         allowed = 1.0 / (1.0 / env_r + utd / upd_r)
         exp.close()
-        print(f"{env:24s} raw env {env_r:8.0f} steps/s | isolated update {upd_r:6.1f} updates/s "
+        print(f"{env:24s} threads {args.threads} | raw env {env_r:8.0f} steps/s | isolated update {upd_r:6.1f} updates/s "
               f"({1000 / upd_r:.2f} ms) | whole loop {loop_r:6.1f} steps/s at {utd:.2f} updates/step | "
               f"allowed {allowed:6.1f} -> {100 * loop_r / allowed:.0f}% | 100k steps in {1e5 / loop_r / 60:.1f} min")
 

@@ -21,11 +21,11 @@ def groups(c, k):
 
 def swimmer_rows(root=R, checks=False):
     """One row per Swimmer run under ``root``: settings, test returns, critic loss, Q_tot, saturation."""
-    head = "| env | method | seed | groups (actor / critic) | τ | " + ("critic clip | mixer | λ | " if checks else "") + \
-        "tests every 20k steps and at the end (104k) | best | final critic loss | final Q_tot mean | final saturated | wall-clock |"
-    rows = [head, "|" + "---|" * 5 + "---:|" * (3 if checks else 0) + "---|" + "---:|" * 5]
+    head = "| env | method | seed | groups (actor / critic) | τ | " + ("critic clip | mixer | λ | policy delay | " if checks else "") + \
+        "tests every 20k steps and at the end (100k; 104k with 8 envs) | best | final critic loss | final Q_tot mean | final saturated | wall-clock |"
+    rows = [head, "|" + "---|" * 5 + "---:|" * (4 if checks else 0) + "---|" + "---:|" * 5]
     for env in ("swimmer", "swimmer_10x2"):
-        for alg in ("jad3", "facmac"):
+        for alg in ("jad3", "facmac", "td3"):
             d = os.path.join(root, env, alg)
             if not os.path.isdir(d):
                 continue
@@ -40,9 +40,11 @@ def swimmer_rows(root=R, checks=False):
                 result = run.get("result") if isinstance(run.get("result"), dict) else {}
                 wall_s = result.get("wall_clock_s")
                 sat = m.get("actor_saturated", {}).get("values")
-                extra = (f"{c['critic_grad_norm_clip']:g} | {c['mixer_args']['mixing_embed_dim']} | "
-                         f"{c.get('actor_preact_reg', 0):g} | ") if checks else ""
-                rows.append(f"| {env} | {alg} | {c['seed']} | {groups(c, 'actor_groups')} / {groups(c, 'critic_groups')} | "
+                extra = (f"{c['critic_grad_norm_clip']:g} | {c['mixer_args']['mixing_embed_dim'] if c['mixer'] else 'none'} | "
+                         f"{c.get('actor_preact_reg', 0):g} | {c['policy_delay']} | ") if checks else ""
+                rows.append(f"| {env} | {alg} | {c['seed']} | "
+                            + ("single-agent view" if alg == "td3" else f"{groups(c, 'actor_groups')} / {groups(c, 'critic_groups')}")
+                            + " | "
                             f"{c['target_tau']} | {extra}" + " / ".join(f"{x:.1f}" for x in v) + f" | {max(v):.1f} | "
                             f"{m['critic_loss']['values'][-1]:.3g} | {m['q_taken_mean']['values'][-1]:.3g} | "
                             + (f"{sat[-1]:.2f}" if sat else "-") + " | "

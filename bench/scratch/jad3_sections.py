@@ -2,7 +2,7 @@ import sys, time, torch, collections
 sys.path.insert(0, "bench")
 from continuous_training import experiment
 import torch.nn.functional as F
-torch.set_num_threads(1)
+torch.set_num_threads(int(__import__("os").environ.get("NT", "1")))
 alg = sys.argv[1] if len(sys.argv) > 1 else "jad3"
 env = sys.argv[2] if len(sys.argv) > 2 else "pistonball_continuous"
 exp = experiment(alg, env, {})

@@ -32,4 +32,4 @@ buffer_size: 1000        # episodes or transitions
 updates_per_round: 0     # learner updates after each collection round; 0: one per new episode/transition
 lr: 0.001
 grad_norm_clip: 0.5
-torch_threads: 1         # small nets: one thread is faster here
+torch_threads: 1         # 1 when runs share the cores; 2 makes one continuous run alone ~1.2x faster (docs/performance.md)
