@@ -4,7 +4,7 @@
 #   git worktree add /tmp/old <commit>; bash bench/ab_commits.sh /tmp/old . 5 [ALG ENV]
 set -e
 A=$(realpath "$1"); B=$(realpath "$2"); N=$3; shift 3
-PY=${PY:-$(realpath .venv/bin/python)}
+PY=${PY:-$PWD/.venv/bin/python}  # not realpath: that would leave the venv
 root=$(mktemp -d)
 for d in "$A" "$B"; do mkdir -p "$root/$(basename "$d")"; ln -sfn "$d/src" "$root/$(basename "$d")/decomarl"; done
 for _ in $(seq "$N"); do

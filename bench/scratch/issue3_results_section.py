@@ -41,7 +41,7 @@ def swimmer_rows(root=R, checks=False):
                 wall_s = result.get("wall_clock_s")
                 sat = m.get("actor_saturated", {}).get("values")
                 extra = (f"{c['critic_grad_norm_clip']:g} | {c['mixer_args']['mixing_embed_dim'] if c['mixer'] else 'none'} | "
-                         f"{c.get('actor_preact_reg', 0):g} | {c['policy_delay']} | ") if checks else ""
+                         f"{c.get('actor_preact_reg', 0):g} | {c.get('policy_delay', '-')} | ") if checks else ""
                 rows.append(f"| {env} | {alg} | {c['seed']} | "
                             + ("single-agent view" if alg == "td3" else f"{groups(c, 'actor_groups')} / {groups(c, 'critic_groups')}")
                             + " | "
