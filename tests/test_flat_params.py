@@ -175,3 +175,15 @@ def test_optimiser_state_for_another_network_is_refused():
     _, _, other = build("jad3", {"mixer": None, "actor_update": "individual"})
     with pytest.raises(ValueError, match="parameter tensors"):
         other.critic_weights.optimiser_state(sd)
+
+
+def test_per_tensor_state_saved_before_any_step_loads():
+    _, _, a = build("jad3")
+    old = copy.deepcopy(a.state_dict())  # no update yet: empty Adam state
+    for k, w in (("actor_optimiser", a.actor_weights), ("critic_optimiser", a.critic_weights)):
+        old[k]["param_groups"][0]["params"] = list(range(len(w.leaves)))
+    _, _, b = build("jad3", seed=9)
+    b.load_state_dict(old)
+    _train_both(a, b, [1])
+    for p, q in zip(a.critic_params, b.critic_params):
+        assert torch.equal(p, q)

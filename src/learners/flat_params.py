@@ -74,11 +74,14 @@ class FlatParameters:
         (checkpoints written before flat parameters) has its per-tensor entries concatenated
         in parameter order; a state already flat is returned as it is."""
         params = saved["param_groups"][0]["params"]
-        if len(saved["param_groups"]) != 1 or len(params) == 1 or not saved["state"]:
+        if len(saved["param_groups"]) != 1 or len(params) == 1:
             return saved
         if len(params) != len(self.leaves):
             raise ValueError(f"optimiser state: saved for {len(params)} parameter tensors, this network has "
                              f"{len(self.leaves)}")
+        group = {**saved["param_groups"][0], "params": [0]}
+        if not saved["state"]:  # saved before the first step
+            return {"state": {}, "param_groups": [group]}
         per_tensor = [saved["state"][i] for i in params]
         state = {}
         for key, first in per_tensor[0].items():
@@ -86,5 +89,4 @@ class FlatParameters:
                 state[key] = first
             else:
                 state[key] = torch.cat([s[key].reshape(-1) for s in per_tensor])
-        group = {**saved["param_groups"][0], "params": [0]}
         return {"state": {0: state}, "param_groups": [group]}
