@@ -1,9 +1,8 @@
 """DecoMARL: `pip install -e .` makes `import decomarl` work from anywhere (the package is src/)."""
-from setuptools import setup
+from setuptools import find_packages, setup
 
-PACKAGES = ["decomarl"] + [f"decomarl.{p}" for p in (
-    "envs", "modules", "modules.actors", "modules.agents", "modules.mixers", "modules.critics", "learners",
-    "controllers", "runners", "components", "utils")]
+# every folder of src/ with an __init__.py, so that a new subpackage cannot be left out
+PACKAGES = ["decomarl"] + [f"decomarl.{p}" for p in find_packages("src")]
 
 setup(
     name="decomarl",
@@ -11,7 +10,7 @@ setup(
     description="Cooperative MARL for tasks whose large action is split among agents",
     packages=PACKAGES,
     package_dir={"decomarl": "src"},
-    package_data={"decomarl": ["config/*.yaml", "config/algs/*.yaml", "config/algs/*/*.yaml", "config/envs/*.yaml"]},
+    package_data={"decomarl": ["config/**/*.yaml"]},
     python_requires=">=3.10",
     install_requires=[
         "torch==2.13.0",

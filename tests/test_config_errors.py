@@ -221,6 +221,19 @@ def test_frozen_config_is_read_only():
         _ = cfg.no_such_key
 
 
+@pytest.mark.parametrize("how", ["deepcopy", "pickle"])
+def test_frozen_config_survives_copy_and_pickle(how):
+    import copy
+    import pickle
+
+    cfg = FrozenConfig(build_config("jad3", "swimmer_10x2", {}))
+    other = copy.deepcopy(cfg) if how == "deepcopy" else pickle.loads(pickle.dumps(cfg))
+    assert isinstance(other, FrozenConfig) and other.to_dict() == cfg.to_dict()
+    assert other.critic_groups == cfg.critic_groups and other.env_args.agent_conf == "10x2"
+    with pytest.raises(TypeError):
+        other.t_max = 5  # still read-only
+
+
 # ------------------------------------------------------------------------- algs/<alg>/<env>.yaml
 @pytest.fixture
 def config_copy(tmp_path, monkeypatch):

@@ -54,15 +54,11 @@ def adam(params: list[torch.Tensor], lr: float, fused: bool = False) -> torch.op
     return torch.optim.Adam(params, lr=lr, fused=True) if fused else torch.optim.Adam(params, lr=lr, foreach=True)
 
 
-def grad_step(optimiser: torch.optim.Optimizer, params: list[torch.Tensor], loss: torch.Tensor, clip: float,
-              only_params: bool = False) -> float:
-    """Backward, clip the gradient norm, step; returns the pre-clip norm.
-
-    ``only_params``: gradients flow into ``params`` alone (an actor step through a critic leaves
-    the critic's ``.grad`` untouched).
-    """
+def grad_step(optimiser: torch.optim.Optimizer, params: list[torch.Tensor], loss: torch.Tensor, clip: float) -> float:
+    """Backward, clip the gradient norm, step; returns the pre-clip norm. (The actor-critic
+    learners step through ``FlatParameters.grad_step`` instead.)"""
     optimiser.zero_grad(set_to_none=True)
-    loss.backward(inputs=params if only_params else None)
+    loss.backward()
     norm = torch.nn.utils.clip_grad_norm_(params, clip, foreach=True)
     optimiser.step()
     return float(norm)
