@@ -6,6 +6,8 @@ ratio of the whole loop to what the env rate and update rate allow together:
     allowed = 1 / (1/env_rate + update_to_data/update_rate).
 
     python bench/continuous_training.py [--steps 3000] [--envs pistonball_continuous swimmer_10x2] [--threads 1]
+                                        [--compile true|false]
+The first updates (which compile the losses with ``compile: true``) are timed apart.
 """
 from __future__ import annotations
 
@@ -45,16 +47,19 @@ def raw_env_rate(exp, steps: int) -> float:
     return steps / (time.perf_counter() - t)
 
 
-def update_rate(exp, updates: int) -> float:
+def update_rate(exp, updates: int) -> tuple[float, float]:
+    """(updates/s once warm, seconds taken by the first 10 updates: the compile)."""
     while exp.buffer.size < 1000:
         chunk, _ = exp.runner.run()
         exp.buffer.insert(chunk)
+    t = time.perf_counter()
     for _ in range(10):
         exp.learner.train(exp.buffer.sample(100), 0)
+    warm_up = time.perf_counter() - t
     t = time.perf_counter()
     for _ in range(updates):
         exp.learner.train(exp.buffer.sample(100), 0)
-    return updates / (time.perf_counter() - t)
+    return updates / (time.perf_counter() - t), warm_up
 
 
 def loop_rate(exp, steps: int) -> tuple[float, float]:
@@ -78,16 +83,18 @@ def main() -> None:
     ap.add_argument("--updates", type=int, default=500)
     ap.add_argument("--envs", nargs="+", default=["pistonball_continuous", "swimmer_10x2"])
     ap.add_argument("--threads", type=int, default=1, help="torch_threads of the run")
+    ap.add_argument("--compile", choices=["true", "false"], default="true", help="compile of the run")
     args = ap.parse_args()
     for env in args.envs:
         # one env in-process and one update per new transition: the thesis's Pistonball rule
-        exp = experiment("jad3", env, {"batch_size_run": 1, "updates_per_round": 0, "torch_threads": args.threads})
+        exp = experiment("jad3", env, {"batch_size_run": 1, "updates_per_round": 0, "torch_threads": args.threads,
+                                       "compile": args.compile == "true"})
         env_r = raw_env_rate(exp, args.steps)
-        upd_r = update_rate(exp, args.updates)
+        upd_r, warm_up = update_rate(exp, args.updates)
         loop_r, utd = loop_rate(exp, args.steps)
         allowed = 1.0 / (1.0 / env_r + utd / upd_r)
         exp.close()
-        print(f"{env:24s} threads {args.threads} | raw env {env_r:8.0f} steps/s | isolated update {upd_r:6.1f} updates/s "
+        print(f"{env:24s} threads {args.threads} compile {args.compile} (first 10 updates {warm_up:.1f} s) | raw env {env_r:8.0f} steps/s | isolated update {upd_r:6.1f} updates/s "
               f"({1000 / upd_r:.2f} ms) | whole loop {loop_r:6.1f} steps/s at {utd:.2f} updates/step | "
               f"allowed {allowed:6.1f} -> {100 * loop_r / allowed:.0f}% | 100k steps in {1e5 / loop_r / 60:.1f} min")
 

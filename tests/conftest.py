@@ -28,12 +28,18 @@ def _components():
 
 def make_cfg(alg: str = "qmix", env: str = "pistonball", overrides: Mapping[str, Any] | None = None,
              **kw: Any):
-    """``FrozenConfig`` of ``build_config(alg, env, overrides)`` (after loading the registries)."""
+    """``FrozenConfig`` of ``build_config(alg, env, overrides)`` (after loading the registries).
+    Losses run eagerly (``compile: false``) unless the overrides set ``compile``: tests swap
+    modules and hook tensors, and most build many short-lived learners (compiling is tested on
+    its own in test_compiled_losses.py)."""
     from decomarl.config_loader import build_config
     from decomarl.config_view import FrozenConfig
     _components()
     ov = {"seed": 0, **dict(overrides or {}), **kw}
-    return FrozenConfig(build_config(alg, env, ov))
+    cfg = build_config(alg, env, ov)
+    if "compile" in cfg and "compile" not in ov:
+        cfg["compile"] = False
+    return FrozenConfig(cfg)
 
 
 class RecordingLogger:

@@ -121,7 +121,7 @@ def test_jad3_target_is_min_over_the_two_mixed_target_values(mixer):
     if mixer:
         learner.target_mixer = WeightedSumMixer(w1, w2)
 
-    y = learner.critic_target(batch, t_env=0)
+    y = learner.critic_target(batch, learner.target_noise(batch, 0))
 
     r, nt, gamma = batch.reward, 1 - batch.terminated, cfg.gamma
     if mixer:
@@ -172,7 +172,7 @@ def test_target_actions_are_clipped_to_the_box_and_smoothed_within_c():
     cfg, mac, learner = build("jad3", {"target_sigma_start": 1e4, "target_sigma_finish": 1e4,
                                        "target_noise_clip": 10.0})
     learner.target_critic = TableCritic(torch.zeros(B, 2, 3))
-    learner.critic_target(batch, 0)
+    learner.critic_target(batch, learner.target_noise(batch, 0))
     _, a = learner.target_critic.calls[-1]
     assert a.min().item() >= -1.0 and a.max().item() <= 1.0
     assert (a == 1.0).float().mean() > 0.45 and (a == -1.0).float().mean() > 0.45
@@ -180,7 +180,7 @@ def test_target_actions_are_clipped_to_the_box_and_smoothed_within_c():
     cfg, mac, learner = build("jad3", {"target_sigma_start": 1e4, "target_sigma_finish": 1e4,
                                        "target_noise_clip": 0.05})
     learner.target_critic = TableCritic(torch.zeros(B, 2, 3))
-    learner.critic_target(batch, 0)
+    learner.critic_target(batch, learner.target_noise(batch, 0))
     _, a = learner.target_critic.calls[-1]
     with torch.no_grad():
         pi = learner.target_mac(batch.next_obs)
@@ -203,7 +203,7 @@ def test_target_sigma_decays_linearly_start_to_finish(anneal):
     learner.target_critic = TableCritic(torch.zeros(B, 2, 3))
     learner.target_mac = lambda obs: torch.zeros(*obs.shape[:-1], 1)
     for t in (0, steps // 2, steps):
-        learner.critic_target(batch, t)
+        learner.critic_target(batch, learner.target_noise(batch, t))
         _, a = learner.target_critic.calls[-1]
         assert a.std().item() == pytest.approx(learner.target_sigma(t), rel=0.05)
     cfg, mac, learner = build("jad3", {"target_sigma_start": 0.3, "target_sigma_finish": 0.05, "t_max": t_max,

@@ -5,11 +5,17 @@ every approximation of every Q_a in one batched forward, ``(B, n_approx, N)``, a
 mixes every approximation with its own weights in one batched forward, ``(B, n_approx)``.
 The actor's and the critic's (+mixer's) parameters, and their targets', each live in one flat
 buffer (``FlatParameters``), so Adam, the clip and the Polyak update are one op apiece.
+
+A learner's ``train()`` calls two losses, each a pure function of tensors: ``critic_loss(batch,
+...)`` -> (loss, Q taken) and ``policy_loss(batch)`` -> (actor loss, pre-tanh z). With
+``compile: true`` each runs as one ``torch.compile`` graph, forward and backward (fused
+element-wise work, far fewer ops: docs/performance.md). Random draws and anything that changes
+between calls as a Python number (σ_target,t) stay outside them and come in as tensors.
 """
 from __future__ import annotations
 
 import copy
-from typing import Any
+from typing import Any, Callable
 
 import torch
 import torch.nn as nn
@@ -25,6 +31,12 @@ from .targets import adam
 # |tanh z| > 0.999 (tanh'(z) < 0.002): an action this close to the Box edge barely moves under
 # the actor's gradient; at |z| > 9 tanh(z) rounds to ±1 in float32 and the gradient is exactly 0
 SATURATED_Z = float(torch.atanh(torch.tensor(0.999)))
+
+
+def compiled(loss: Callable) -> Callable:
+    """``loss`` as one graph, forward and backward: no graph breaks allowed (``fullgraph``) and
+    the batch size fixed (``dynamic=False``)."""
+    return torch.compile(loss, fullgraph=True, dynamic=False)
 
 
 def saturated_fraction(z: torch.Tensor) -> float:
@@ -51,6 +63,9 @@ class ActorCriticLearner:
         self.actor_optimiser = adam([self.actor_weights.flat], cfg.actor_lr, fused=True)
         self.critic_optimiser = adam([self.critic_weights.flat], cfg.critic_lr, fused=True)
         self.n_updates = 0
+        if cfg.compile:
+            self.critic_loss = compiled(self.critic_loss)
+            self.policy_loss = compiled(self.policy_loss)
 
     def build_critic(self, mac: Any, info: EnvInfo, cfg: Any) -> tuple[nn.Module, nn.Module | None]:
         """Per-agent critics Q_a(o_a[, id], u_a) (``n_approx`` copies) and the mixer, if any."""
@@ -88,6 +103,20 @@ class ActorCriticLearner:
         if self.cfg.actor_preact_reg:
             loss = loss + self.cfg.actor_preact_reg * z.pow(2).mean()
         return loss
+
+    # --- the two losses a learner defines (``compile: true`` compiles them) ----------------------
+    def critic_loss(self, batch: TransitionBatch, *noise: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """The critic (+mixer) loss and the Q values of the batch's actions (detached)."""
+        raise NotImplementedError(f"{type(self).__name__} must define critic_loss")
+
+    def actor_objective(self, batch: TransitionBatch) -> tuple[torch.Tensor, torch.Tensor]:
+        """The objective J the actors maximise, per sample (or per sample and agent), and z."""
+        raise NotImplementedError(f"{type(self).__name__} must define actor_objective")
+
+    def policy_loss(self, batch: TransitionBatch) -> tuple[torch.Tensor, torch.Tensor]:
+        """The actor loss of the learner's ``actor_objective`` and its pre-tanh z."""
+        objective, z = self.actor_objective(batch)
+        return self.actor_loss(objective, z), z
 
     def critic_step(self, loss: torch.Tensor) -> float:
         return self.critic_weights.grad_step(self.critic_optimiser, loss, self.cfg.critic_grad_norm_clip)

@@ -16,23 +16,28 @@ from .actor_critic import ActorCriticLearner, saturated_fraction
 
 @learners.register("facmac")
 class FACMACLearner(ActorCriticLearner):
-    def train(self, batch: TransitionBatch, t_env: int) -> dict[str, float]:
-        # critic and mixer, eq. 46
+    def critic_target(self, batch: TransitionBatch) -> torch.Tensor:
+        """y_tot of eq. 46 (y_a without a mixer)."""
         with torch.no_grad():
-            next_actions = self.target_mac(batch.next_obs)
-            next_q = self.mix(self.target_mixer, self.q_agents(self.target_critic, batch.next_obs, next_actions),
-                              batch.next_state)[:, 0]
-            y = self.bootstrap(batch, next_q)
+            next_q = self.mix(self.target_mixer, self.q_agents(self.target_critic, batch.next_obs,
+                                                               self.target_mac(batch.next_obs)), batch.next_state)
+            return self.bootstrap(batch, next_q[:, 0])
+
+    def critic_loss(self, batch: TransitionBatch) -> tuple[torch.Tensor, torch.Tensor]:
+        """eq. 46: critics and mixer regress Q_tot(τ, u, s) on y_tot."""
         q = self.mix(self.mixer, self.q_agents(self.critic, batch.obs, batch.actions), batch.state)[:, 0]
-        critic_loss = F.mse_loss(q, y)
-        critic_norm = self.critic_step(critic_loss)
+        return F.mse_loss(q, self.critic_target(batch)), q.detach()
 
-        # actors, eq. 47: maximise Q_tot with all actions from the current policies
+    def actor_objective(self, batch: TransitionBatch) -> tuple[torch.Tensor, torch.Tensor]:
+        """eq. 47: Q_tot with every agent's action from its current policy; and the pre-tanh z."""
         pi, z = self.mac.policy(batch.obs)
-        q_pi = self.mix(self.mixer, self.q_agents(self.critic, batch.obs, pi), batch.state)[:, 0]
-        actor_loss = self.actor_loss(q_pi, z)
-        actor_norm = self.actor_step(actor_loss)
+        return self.mix(self.mixer, self.q_agents(self.critic, batch.obs, pi), batch.state)[:, 0], z
 
+    def train(self, batch: TransitionBatch, t_env: int) -> dict[str, float]:
+        critic_loss, q = self.critic_loss(batch)  # eq. 46
+        critic_norm = self.critic_step(critic_loss)
+        actor_loss, z = self.policy_loss(batch)  # eq. 47
+        actor_norm = self.actor_step(actor_loss)
         self.update_targets()
         self.n_updates += 1
         return {"critic_loss": critic_loss.item(), "actor_loss": actor_loss.item(), "q_taken_mean": q.mean().item(),

@@ -43,15 +43,23 @@ class JAD3Learner(ActorCriticLearner):
         self.n_critic_updates = 0
         self.last_actor: dict[str, float] = {}
 
-    def critic_target(self, batch: TransitionBatch, t_env: int) -> torch.Tensor:
+    def target_noise(self, batch: TransitionBatch, t_env: int) -> torch.Tensor:
+        """ξ ~ clip(N(0, σ_target,t), −c, c) for every target action."""
+        return target_policy_noise(batch.actions, self.target_sigma(t_env), self.cfg.target_noise_clip, self.generator)
+
+    def critic_target(self, batch: TransitionBatch, xi: torch.Tensor) -> torch.Tensor:
         """y_tot of eq. 53 (or y_a without a mixer): min over the two target approximations."""
         with torch.no_grad():
-            pi_next = self.target_mac(batch.next_obs)
-            xi = target_policy_noise(pi_next, self.target_sigma(t_env), self.cfg.target_noise_clip, self.generator)
-            next_actions = self.mac.clip(pi_next + xi)
+            next_actions = self.mac.clip(self.target_mac(batch.next_obs) + xi)
             next_q = self.mix(self.target_mixer, self.q_agents(self.target_critic, batch.next_obs, next_actions),
                               batch.next_state)  # (B, 2[, N])
             return self.bootstrap(batch, next_q.min(dim=1).values)
+
+    def critic_loss(self, batch: TransitionBatch, xi: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """eq. 53: both approximations regress on the one target."""
+        y = self.critic_target(batch, xi)
+        q = self.mix(self.mixer, self.q_agents(self.critic, batch.obs, batch.actions), batch.state)  # (B, 2[, N])
+        return F.mse_loss(q[:, 0], y) + F.mse_loss(q[:, 1], y), q.detach()
 
     def actor_objective(self, batch: TransitionBatch) -> tuple[torch.Tensor, torch.Tensor]:
         """eq. 54: min over approximations of Q_a (individual) or Q_tot (joint) at π(τ); and the
@@ -63,15 +71,12 @@ class JAD3Learner(ActorCriticLearner):
         return (q.min(dim=1).values if self.cfg.actor_min else q[:, 0]), z
 
     def train(self, batch: TransitionBatch, t_env: int) -> dict[str, float]:
-        y = self.critic_target(batch, t_env)
-        q = self.mix(self.mixer, self.q_agents(self.critic, batch.obs, batch.actions), batch.state)  # (B, 2[, N])
-        critic_loss = F.mse_loss(q[:, 0], y) + F.mse_loss(q[:, 1], y)  # both approximations, one target
+        critic_loss, q = self.critic_loss(batch, self.target_noise(batch, t_env))  # eq. 53
         critic_norm = self.critic_step(critic_loss)
         self.n_critic_updates += 1
 
         if self.n_critic_updates % self.cfg.policy_delay == 0:  # delayed actor and target updates
-            objective, z = self.actor_objective(batch)
-            actor_loss = self.actor_loss(objective, z)
+            actor_loss, z = self.policy_loss(batch)  # eq. 54
             self.last_actor = {"actor_loss": actor_loss.item(), "actor_grad_norm": self.actor_step(actor_loss),
                                "actor_saturated": saturated_fraction(z)}
             self.update_targets()

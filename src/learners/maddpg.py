@@ -33,22 +33,27 @@ class MADDPGLearner(ActorCriticLearner):
         return critics.get(cfg.critic)(info.state_shape, info.n_agents * info.n_actions,
                                        hidden_dim=cfg.critic_hidden_dim), None
 
-    def train(self, batch: TransitionBatch, t_env: int) -> dict[str, float]:
-        # critic, eq. 44
+    def critic_loss(self, batch: TransitionBatch) -> tuple[torch.Tensor, torch.Tensor]:
+        """eq. 44."""
         with torch.no_grad():
             next_actions = self.target_mac(batch.next_obs).flatten(-2)
             y = self.bootstrap(batch, self.target_critic(batch.next_state, next_actions).squeeze(-1))
         q = self.critic(batch.state, batch.actions.flatten(-2)).squeeze(-1)
-        critic_loss = F.mse_loss(q, y)
-        critic_norm = self.critic_step(critic_loss)
+        return F.mse_loss(q, y), q.detach()
 
-        # actors, eq. 45: agent a's own action from its policy, the others' from the buffer
+    def actor_objective(self, batch: TransitionBatch) -> tuple[torch.Tensor, torch.Tensor]:
+        """eq. 45: Q(s, u) with agent a's own action from its policy, the others' from the buffer,
+        ``(B, N)``; and the pre-tanh z."""
         pi, z = self.mac.policy(batch.obs)
         joint = own_action_joint(batch.actions, pi)  # (B, N, N·A)
         state = batch.state.unsqueeze(1).expand(-1, self.info.n_agents, -1)
-        actor_loss = self.actor_loss(self.critic(state, joint), z)
-        actor_norm = self.actor_step(actor_loss)
+        return self.critic(state, joint), z
 
+    def train(self, batch: TransitionBatch, t_env: int) -> dict[str, float]:
+        critic_loss, q = self.critic_loss(batch)  # eq. 44
+        critic_norm = self.critic_step(critic_loss)
+        actor_loss, z = self.policy_loss(batch)  # eq. 45
+        actor_norm = self.actor_step(actor_loss)
         self.update_targets()
         self.n_updates += 1
         return {"critic_loss": critic_loss.item(), "actor_loss": actor_loss.item(), "q_taken_mean": q.mean().item(),
