@@ -42,7 +42,7 @@ def test_compiled_updates_equal_eager_updates_and_compile_once(name):
     for a, b in zip(_state(eager), _state(comp)):
         assert torch.equal(a, b)  # same seed, same start
     for loss in (comp.critic_loss, comp.policy_loss):
-        assert hasattr(loss, "_torchdynamo_orig_callable"), "compile: true did not compile the losses"
+        assert hasattr(loss, "graph"), "compile: true did not compile the losses"
     graphs = None
     for k in range(6):
         batch = make_batch(info, B=32, seed=k)
@@ -64,4 +64,22 @@ def test_losses_run_eagerly_with_compile_false():
     eager.train(make_batch(seed=1), 0)
     assert counters["stats"]["unique_graphs"] == before
     assert eager.critic_loss.__func__ is type(eager).critic_loss
-    assert not hasattr(eager.policy_loss, "_torchdynamo_orig_callable")
+    assert not hasattr(eager.policy_loss, "graph")
+
+
+def test_a_loss_that_cannot_compile_fails_with_one_line_naming_compile():
+    """A graph break under ``fullgraph``: here noise drawn from a ``torch.Generator`` inside the
+    loss, which a plugin might do (the shipped learners draw it outside)."""
+    from decomarl.learners.facmac import FACMACLearner
+
+    class BreakingLearner(FACMACLearner):
+        def critic_loss(self, batch):
+            loss, q = super().critic_loss(batch)
+            return loss + 0 * torch.randn(1, generator=self.generator), q
+
+    cfg, mac, _ = build("facmac", {"compile": True})
+    learner = BreakingLearner(mac, INFO3, cfg)
+    learner.generator = torch.Generator().manual_seed(0)
+    with pytest.raises(RuntimeError, match=r"^compile: torch.compile of .*critic_loss failed .*compile=false") as e:
+        learner.train(make_batch(seed=1), 0)
+    assert "\n" not in str(e.value)

@@ -15,6 +15,7 @@ between calls as a Python number (σ_target,t) stay outside them and come in as 
 from __future__ import annotations
 
 import copy
+import functools
 from typing import Any, Callable
 
 import torch
@@ -35,8 +36,22 @@ SATURATED_Z = float(torch.atanh(torch.tensor(0.999)))
 
 def compiled(loss: Callable) -> Callable:
     """``loss`` as one graph, forward and backward: no graph breaks allowed (``fullgraph``) and
-    the batch size fixed (``dynamic=False``)."""
-    return torch.compile(loss, fullgraph=True, dynamic=False)
+    the batch size fixed (``dynamic=False``). A failure to compile (no C++ compiler, a graph
+    break in a plugin's loss) is one line naming the loss and the key that turns compiling off."""
+    graph = torch.compile(loss, fullgraph=True, dynamic=False)
+
+    @functools.wraps(loss)
+    def run(*args: Any) -> Any:
+        try:
+            return graph(*args)
+        except torch._dynamo.exc.TorchDynamoException as e:
+            inner = getattr(e, "inner_exception", e)  # a backend failure wraps the compiler's error
+            first = (str(inner).strip().splitlines() or [type(inner).__name__])[0]
+            raise RuntimeError(f"compile: torch.compile of {loss.__qualname__} failed ({first}); "
+                               f"run with compile=false to train with eager losses") from e
+
+    run.graph = graph
+    return run
 
 
 def saturated_fraction(z: torch.Tensor) -> float:
