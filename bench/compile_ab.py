@@ -1,7 +1,7 @@
-"""JAD3 update time eager against compiled losses, at 1 and 2 torch threads, alternated in one
+"""A learner's update time eager against compiled losses, at 1 and 2 torch threads, alternated in one
 process (A/B on a noisy VM).
 
-    python bench/compile_ab.py [ENV] [--rounds 6]     # default pistonball_continuous
+    python bench/compile_ab.py [ENV] [--alg jad3] [--rounds 6]     # default pistonball_continuous
 
 Two learners (``compile: false`` and ``true``, same seed) train from one filled buffer. Blocks
 of 150 updates (batch 100) cycle through the four (compile, threads) variants ``--rounds``
@@ -20,16 +20,17 @@ from continuous_training import experiment
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("env", nargs="?", default="pistonball_continuous")
+    ap.add_argument("--alg", default="jad3")
     ap.add_argument("--rounds", type=int, default=6)
     args = ap.parse_args()
-    exps = {c: experiment("jad3", args.env, {"batch_size_run": 1, "compile": c}) for c in (False, True)}
+    exps = {c: experiment(args.alg, args.env, {"batch_size_run": 1, "compile": c}) for c in (False, True)}
     buffer = exps[False].buffer
     while buffer.size < 1000:
         chunk, _ = exps[False].runner.run()
         buffer.insert(chunk)
     t = time.perf_counter()
     exps[True].learner.train(buffer.sample(100), 0)
-    print(f"{args.env}: first compiled update (the compile) {time.perf_counter() - t:.1f} s")
+    print(f"{args.alg} on {args.env}: first compiled update (the compile) {time.perf_counter() - t:.1f} s")
     res: dict[tuple[bool, int], list[float]] = {(c, nt): [] for c in (False, True) for nt in (1, 2)}
     for _ in range(args.rounds):
         for c, nt in res:
