@@ -80,6 +80,6 @@ def test_a_loss_that_cannot_compile_fails_with_one_line_naming_compile():
     cfg, mac, _ = build("facmac", {"compile": True})
     learner = BreakingLearner(mac, INFO3, cfg)
     learner.generator = torch.Generator().manual_seed(0)
-    with pytest.raises(RuntimeError, match=r"^compile: torch.compile of .*critic_loss failed .*compile=false") as e:
+    with pytest.raises(RuntimeError, match=r"^compile: torch.compile of .*critic_loss failed .*compile=False") as e:
         learner.train(make_batch(seed=1), 0)
     assert "\n" not in str(e.value)

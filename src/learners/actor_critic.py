@@ -48,7 +48,7 @@ def compiled(loss: Callable) -> Callable:
             inner = getattr(e, "inner_exception", e)  # a backend failure wraps the compiler's error
             first = (str(inner).strip().splitlines() or [type(inner).__name__])[0]
             raise RuntimeError(f"compile: torch.compile of {loss.__qualname__} failed ({first}); "
-                               f"run with compile=false to train with eager losses") from e
+                               f"run with compile=False to train with eager losses") from e
 
     run.graph = graph
     return run
