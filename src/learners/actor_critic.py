@@ -133,6 +133,18 @@ class ActorCriticLearner:
         objective, z = self.actor_objective(batch)
         return self.actor_loss(objective, z), z
 
+    def train(self, batch: TransitionBatch, t_env: int) -> dict[str, float]:
+        """One critic step on the learner's critic loss, one actor step on its actor objective,
+        then the Polyak update (FACMAC eq. 46–47, MADDPG eq. 44–45; JAD3 adds the policy delay)."""
+        critic_loss, q = self.critic_loss(batch)
+        critic_norm = self.critic_step(critic_loss)
+        actor_loss, z = self.policy_loss(batch)
+        actor_norm = self.actor_step(actor_loss)
+        self.update_targets()
+        self.n_updates += 1
+        return {"critic_loss": critic_loss.item(), "actor_loss": actor_loss.item(), "q_taken_mean": q.mean().item(),
+                "critic_grad_norm": critic_norm, "actor_grad_norm": actor_norm, "actor_saturated": saturated_fraction(z)}
+
     def critic_step(self, loss: torch.Tensor) -> float:
         return self.critic_weights.grad_step(self.critic_optimiser, loss, self.cfg.critic_grad_norm_clip)
 

@@ -11,7 +11,7 @@ import torch.nn.functional as F
 
 from ..components.transition_buffer import TransitionBatch
 from ..registry import learners
-from .actor_critic import ActorCriticLearner, saturated_fraction
+from .actor_critic import ActorCriticLearner
 
 
 @learners.register("facmac")
@@ -32,13 +32,3 @@ class FACMACLearner(ActorCriticLearner):
         """eq. 47: Q_tot with every agent's action from its current policy; and the pre-tanh z."""
         pi, z = self.mac.policy(batch.obs)
         return self.mix(self.mixer, self.q_agents(self.critic, batch.obs, pi), batch.state)[:, 0], z
-
-    def train(self, batch: TransitionBatch, t_env: int) -> dict[str, float]:
-        critic_loss, q = self.critic_loss(batch)  # eq. 46
-        critic_norm = self.critic_step(critic_loss)
-        actor_loss, z = self.policy_loss(batch)  # eq. 47
-        actor_norm = self.actor_step(actor_loss)
-        self.update_targets()
-        self.n_updates += 1
-        return {"critic_loss": critic_loss.item(), "actor_loss": actor_loss.item(), "q_taken_mean": q.mean().item(),
-                "critic_grad_norm": critic_norm, "actor_grad_norm": actor_norm, "actor_saturated": saturated_fraction(z)}

@@ -15,7 +15,7 @@ import torch.nn.functional as F
 from ..components.transition_buffer import TransitionBatch
 from ..envs.base import EnvInfo
 from ..registry import critics, learners
-from .actor_critic import ActorCriticLearner, saturated_fraction
+from .actor_critic import ActorCriticLearner
 
 
 def own_action_joint(buffer_actions: torch.Tensor, policy_actions: torch.Tensor) -> torch.Tensor:
@@ -48,13 +48,3 @@ class MADDPGLearner(ActorCriticLearner):
         joint = own_action_joint(batch.actions, pi)  # (B, N, N·A)
         state = batch.state.unsqueeze(1).expand(-1, self.info.n_agents, -1)
         return self.critic(state, joint), z
-
-    def train(self, batch: TransitionBatch, t_env: int) -> dict[str, float]:
-        critic_loss, q = self.critic_loss(batch)  # eq. 44
-        critic_norm = self.critic_step(critic_loss)
-        actor_loss, z = self.policy_loss(batch)  # eq. 45
-        actor_norm = self.actor_step(actor_loss)
-        self.update_targets()
-        self.n_updates += 1
-        return {"critic_loss": critic_loss.item(), "actor_loss": actor_loss.item(), "q_taken_mean": q.mean().item(),
-                "critic_grad_norm": critic_norm, "actor_grad_norm": actor_norm, "actor_saturated": saturated_fraction(z)}

@@ -34,4 +34,4 @@ actor_preact_reg: 0.0    # λ of a λ·E[z²] penalty on the pre-tanh actor outp
 critic_grad_norm_clip: 500.0
 target_tau: 0.005
 batch_size: 100
-compile: true            # critic and actor losses as torch.compile graphs (~1.4x faster updates; ~15 s to compile once)
+compile: true            # critic and actor losses as torch.compile graphs (~1.4x faster updates; 5-30 s to compile at the start)
