@@ -1,11 +1,14 @@
 """Config layering and validation:
 default.yaml <- envs/<env>.yaml <- algs/<alg>.yaml [<- algs/<alg>/<env>.yaml] <- overrides.
 
+An alg YAML may name the alg YAML it builds on (``extends: facmac``): that one is merged first.
+
 ``algs/<alg>/<env>.yaml``, when it exists, holds an algorithm's settings tuned for one env (the
 thesis tuned per task: the alg YAML holds its continuous-Pistonball settings, and e.g.
 ``algs/jad3/swimmer_10x2.yaml`` its ManyAgent-Swimmer groups). Every key a run may set is
-declared in default/env/alg YAML; the tuned layer and the overrides may only change declared
-keys, keeping their types, else a ``ConfigError`` names the key (and file).
+declared, with its type and range, in a spec comment of default/env/alg YAML (``config_schema``);
+the tuned layer and the overrides may only change declared keys, and the merged config is checked
+against every spec, else a ``ConfigError`` names the key (and file).
 """
 from __future__ import annotations
 
@@ -14,6 +17,8 @@ import os
 from typing import Any, Mapping
 
 import yaml
+
+from .config_schema import KeySpec, Range, Schema, SchemaError, schema_of
 
 CONFIG_DIR = os.path.join(os.path.dirname(os.path.abspath(__file__)), "config")
 
@@ -74,60 +79,69 @@ def tuned_path(alg: str, env: str) -> str | None:
     return path if os.path.isfile(path) else None
 
 
+def alg_chain(alg_path: str) -> list[str]:
+    """The alg YAML and the ones it ``extends`` (by name, from ``config/algs``), base first."""
+    chain, path = [], alg_path
+    while path:
+        if path in chain:
+            raise ConfigError(f"{path}: 'extends' forms a cycle ({' -> '.join(chain + [path])})")
+        chain.append(path)
+        base = read_yaml(path).get("extends")
+        if base is not None and not isinstance(base, str):
+            raise ConfigError(f"{path}: extends: expected the name of an alg config, got {base!r}")
+        path = resolve("algs", base, f"{path}: extends") if base else ""
+    return chain[::-1]
+
+
 def layer_paths(alg: str, env: str) -> list[str]:
     """The YAML files ``load_layers`` merges, in order (for the run log)."""
     paths = [os.path.join(CONFIG_DIR, "default.yaml"), resolve("envs", env, "--env-config"),
-             resolve("algs", alg, "--config")]
+             *alg_chain(resolve("algs", alg, "--config"))]
     tuned = tuned_path(alg, env)
     return paths + ([tuned] if tuned else [])
 
 
+def declaring_layers(alg: str, env: str) -> list[str]:
+    """The layers that may declare keys: default, env and the alg chain (not the tuned file)."""
+    paths = layer_paths(alg, env)
+    return paths[:-1] if tuned_path(alg, env) else paths
+
+
+def schema(alg: str, env: str) -> Schema:
+    """The key specs of this alg x env (``config_schema``); a malformed spec is a ``ConfigError``."""
+    try:
+        return schema_of(declaring_layers(alg, env))
+    except SchemaError as e:
+        raise ConfigError(str(e)) from None
+
+
 def load_layers(alg: str, env: str) -> dict[str, Any]:
-    """default <- env <- alg (all keys declared by one of the three) <- the alg's tuning for env."""
-    default, env_path, alg_path, *tuned = layer_paths(alg, env)
+    """default <- env <- alg chain (each key declared, with its spec, by one of these) <- the alg's
+    tuning for env (which may only change declared keys)."""
+    sch = schema(alg, env)
     cfg: dict[str, Any] = {}
-    for path in (default, env_path, alg_path):
-        cfg = merge(cfg, read_yaml(path))
-    for path in tuned:  # may only change keys the three above declare
+    for path in layer_paths(alg, env):
         layer = read_yaml(path)
+        layer.pop("extends", None)
+        if path == tuned_path(alg, env):
+            unknown = [k for k in _dotted(layer) if not sch.known(k)]
+            if unknown:
+                raise ConfigError(f"{path}: {unknown[0]}: unknown config key")
         try:
-            check_overrides(cfg, layer)
-        except ConfigError as e:
+            sch.check(layer, partial=True)
+        except ValueError as e:
             raise ConfigError(f"{path}: {e}") from None
         cfg = merge(cfg, layer)
     return cfg
 
 
-def _type_ok(default: Any, value: Any) -> bool:
-    if default is None or value is None:
-        return True
-    if isinstance(default, bool) or isinstance(value, bool):
-        return isinstance(default, bool) and isinstance(value, bool)
-    if isinstance(default, float):
-        return isinstance(value, (int, float))
-    if isinstance(default, int):
-        return isinstance(value, int)
-    if isinstance(default, (list, tuple)):
-        return isinstance(value, (list, tuple)) or isinstance(value, str)
-    if isinstance(default, str):
-        # a string key may also hold a list (e.g. agent_groups: shared | [[0], [1, 2]])
-        return isinstance(value, (str, list, tuple))
-    return isinstance(value, type(default))
-
-
-def check_overrides(schema: Mapping[str, Any], updates: Mapping[str, Any], prefix: str = "") -> None:
-    """Every override must name a declared key and keep its type."""
-    for k, v in updates.items():
-        key = f"{prefix}{k}"
-        if k not in schema:
-            raise ConfigError(f"{key}: unknown config key")
-        d = schema[k]
-        if isinstance(d, Mapping):
-            if not isinstance(v, Mapping):
-                raise ConfigError(f"{key}: expected a mapping, got {type(v).__name__} {v!r}")
-            check_overrides(d, v, prefix=f"{key}.")
-        elif not _type_ok(d, v):
-            raise ConfigError(f"{key}: expected {type(d).__name__}, got {type(v).__name__} {v!r}")
+def _dotted(d: Mapping[str, Any], prefix: str = "") -> list[str]:
+    out = []
+    for k, v in d.items():
+        out.append(f"{prefix}{k}")
+        if isinstance(v, Mapping):
+            out += _dotted(v, f"{prefix}{k}.")
+    return out
 
 
 def set_nested(cfg: dict[str, Any], dotted: str, value: Any) -> None:
@@ -139,11 +153,34 @@ def set_nested(cfg: dict[str, Any], dotted: str, value: Any) -> None:
     node[last] = value
 
 
+SEED = KeySpec("seed", "int", range=Range(0, 2 ** 32 - 1, False, False), doc="Sacred's run seed")
+
+
 def build_config(alg: str, env: str, overrides: Mapping[str, Any] | None = None) -> dict[str, Any]:
-    """The merged, validated config dict (overrides may use dotted keys)."""
+    """The merged config dict, every key checked against its spec (type and range); overrides
+    may use dotted keys. Sacred adds ``seed`` (random unless given)."""
+    sch = schema(alg, env)
     cfg = load_layers(alg, env)
     nested: dict[str, Any] = {}
     for k, v in (overrides or {}).items():
+        if k == "seed":
+            _check(SEED, v)
+            continue
+        if not sch.known(k):
+            raise ConfigError(f"{k}: unknown config key")
         set_nested(nested, k, v)
-    check_overrides({**cfg, "seed": 0}, nested)  # Sacred adds `seed` (random unless given)
-    return merge(cfg, nested)
+    cfg = merge(cfg, nested)
+    try:
+        sch.check(cfg)
+    except ValueError as e:
+        raise ConfigError(str(e)) from None
+    if overrides and "seed" in overrides:
+        cfg["seed"] = overrides["seed"]
+    return cfg
+
+
+def _check(spec: KeySpec, value: Any) -> None:
+    try:
+        spec.check(value)
+    except ValueError as e:
+        raise ConfigError(str(e)) from None

@@ -1,19 +1,28 @@
-"""Checks on a merged config that need the registries: component names and action types."""
+"""Checks on a merged config that need more than the schema: registries, action types, keys that
+constrain each other, the env, the checkpoint to load and the results folder. Each failure is a
+one-line ``ConfigError`` raised before a run directory exists."""
 from __future__ import annotations
 
+import os
+import sys
+import tempfile
 from typing import Any, Mapping
 
 from .config_loader import ConfigError
+from .config_view import FrozenConfig
+from .envs.base import EnvInfo
+from .errors import CheckpointError
 from .modules.grouping import AgentGroups
 from .registry import agents, controllers, envs, learners, mixers, runners
-from .utils.checkpoint import find_checkpoint
+from .runners.make_env import make_env
+from .utils.checkpoint import check_fits, check_meta, load_checkpoint, run_meta
 
 
 def validate(cfg: Mapping[str, Any], alg_name: str = "") -> None:
     """Raise a one-line error for anything that would fail later in the run."""
     for key, reg in (("env", envs), ("learner", learners), ("mac", controllers), ("runner", runners)):
         _known(key, cfg.get(key), reg)
-    for key, reg in (("agent", agents), ("mixer", mixers)):
+    for key, reg in (("agent", agents), ("actor", agents), ("mixer", mixers)):
         if cfg.get(key):
             _known(key, cfg[key], reg)
     env_cls, learner_cls = envs.get(cfg["env"]), learners.get(cfg["learner"])
@@ -22,28 +31,84 @@ def validate(cfg: Mapping[str, Any], alg_name: str = "") -> None:
     if needs and needs != env_type:
         raise ConfigError(f"--config={alg_name}: learner '{cfg['learner']}' needs {needs} actions, but env "
                           f"'{cfg['env']}' with these env_args has {env_type} actions")
-    for key in ("t_max", "test_nepisode", "batch_size", "buffer_size", "batch_size_run"):
-        if key in cfg and (not isinstance(cfg[key], int) or cfg[key] <= 0):
-            raise ConfigError(f"{key}: must be a positive integer, got {cfg[key]!r}")
-    for key in ("actor_preact_reg", "target_tau"):
-        if key in cfg and (isinstance(cfg[key], bool) or not isinstance(cfg[key], (int, float)) or cfg[key] < 0):
-            raise ConfigError(f"{key}: must be a number >= 0, got {cfg[key]!r}")
-    if cfg.get("target_update_mode") not in (None, "hard", "soft"):
-        raise ConfigError(f"target_update_mode: must be 'hard' or 'soft', got {cfg['target_update_mode']!r}")
-    if cfg.get("checkpoint_path"):
+    _related_keys(cfg)
+    if hasattr(learner_cls, "check_config"):  # a learner's own constraints (e.g. JAD3's joint update needs a mixer)
         try:
-            find_checkpoint(cfg["checkpoint_path"], int(cfg.get("load_step", 0)))
-        except FileNotFoundError as e:
+            learner_cls.check_config(cfg)
+        except ValueError as e:
             raise ConfigError(str(e)) from None
-    env = env_cls.from_args(dict(cfg.get("env_args") or {}))  # checks env_args keys and values
-    n_agents = env.get_env_info().n_agents
-    env.close()
+    frozen = FrozenConfig(cfg)
+    info = _env_info(frozen)  # with single_agent_view: one agent that sees and does everything
     for key in ("agent_groups", "actor_groups", "critic_groups"):
         if key in cfg:
             try:
-                AgentGroups(cfg[key], n_agents, key)
+                AgentGroups(cfg[key], info.n_agents, key)
             except ValueError as e:
                 raise ConfigError(str(e)) from None
+    check_results_path(str(cfg.get("local_results_path", "results")))
+    if cfg.get("checkpoint_path"):
+        check_checkpoint(frozen, info)
+
+
+def _related_keys(cfg: Mapping[str, Any]) -> None:
+    if cfg["buffer_size"] < cfg["batch_size"]:
+        raise ConfigError(f"buffer_size: {cfg['buffer_size']} is smaller than batch_size {cfg['batch_size']}: "
+                          f"the learner could never sample a batch")
+    if cfg.get("evaluate") and not cfg.get("checkpoint_path"):
+        raise ConfigError("evaluate: True needs checkpoint_path (a run dir or checkpoint file to evaluate)")
+
+
+def _env_info(cfg: FrozenConfig) -> EnvInfo:
+    """Build the env once as the run will (checks env_args keys and values); its EnvInfo."""
+    try:
+        env = make_env(cfg)
+    except ValueError as e:
+        raise ConfigError(str(e).splitlines()[0]) from None
+    except Exception as e:  # noqa: BLE001 - an upstream library's own check (AssertionError, ...)
+        first = (str(e).strip().splitlines() or [""])[0]
+        raise ConfigError(f"env_args: env '{cfg['env']}' could not be built with these env_args "
+                          f"({type(e).__name__}: {first})") from None
+    try:
+        return env.get_env_info()
+    finally:
+        env.close()
+
+
+def check_results_path(path: str) -> None:
+    """``local_results_path`` is a folder this process can create files in (or can create)."""
+    probe = os.path.abspath(path)
+    while not os.path.exists(probe):
+        parent = os.path.dirname(probe)
+        if parent == probe:
+            break
+        probe = parent
+    if not os.path.isdir(probe):
+        raise ConfigError(f"local_results_path={path}: {probe} is a file, not a directory")
+    try:  # os.access is no help as root: try for real
+        with tempfile.TemporaryFile(dir=probe):
+            pass
+    except OSError as e:
+        raise ConfigError(f"local_results_path={path}: cannot write in {probe} ({e.strerror})") from None
+
+
+def check_checkpoint(cfg: FrozenConfig, info: EnvInfo) -> None:
+    """The checkpoint exists, is readable, was written by this method on this env, and every tensor
+    fits the networks this config builds (a learner is built here to compare shapes)."""
+    cfg = FrozenConfig({"seed": 0, **cfg.to_dict()})  # Sacred adds the seed later; shapes do not depend on it
+    try:
+        path, ckpt = load_checkpoint(cfg.checkpoint_path, int(cfg.load_step), warn=_warn)
+        check_meta(path, ckpt, run_meta(cfg, info))
+        mac = controllers.get(cfg.mac)(info, cfg)
+        learner = learners.get(cfg.learner)(mac, info, cfg)
+        check_fits(path, ckpt["learner"], learner.state_dict())
+    except FileNotFoundError as e:
+        raise ConfigError(str(e)) from None
+    except CheckpointError as e:
+        raise ConfigError(f"checkpoint_path: {e}") from None
+
+
+def _warn(msg: str) -> None:
+    print(f"decomarl: warning: {msg}", file=sys.stderr)
 
 
 def _known(key: str, name: Any, registry: Any) -> None:

@@ -54,6 +54,35 @@ IN_PROCESS_CASES = {
     "wrong_type_bool": (["--config=qmix", "--env-config=pistonball"], ["env_args.continuous=3"],
                         ["env_args.continuous"]),
 }
+QMIX, JAD3 = ["--config=qmix", "--env-config=pistonball"], ["--config=jad3", "--env-config=pistonball_continuous"]
+# values of the right type but out of the range their spec declares, and keys that constrain each other
+RANGE_CASES = {
+    "gamma_above_1": (QMIX, ["gamma=1.5"], ["gamma", "[0, 1]", "1.5"]),
+    "gamma_negative": (QMIX, ["gamma=-0.1"], ["gamma", "[0, 1]"]),
+    "target_tau_above_1": (JAD3, ["target_tau=1.5"], ["target_tau", "(0, 1]"]),
+    "negative_sigma": (JAD3, ["sigma_start=-0.1"], ["sigma_start", "[0, inf)"]),
+    "negative_target_sigma": (JAD3, ["target_sigma_finish=-1.0"], ["target_sigma_finish"]),
+    "zero_lr": (QMIX, ["lr=0.0"], ["lr", "(0, inf)"]),
+    "negative_actor_lr": (JAD3, ["actor_lr=-0.001"], ["actor_lr"]),
+    "zero_hidden_dim": (QMIX, ["hidden_dim=0"], ["hidden_dim", "[1, inf)"]),
+    "zero_policy_delay": (JAD3, ["policy_delay=0"], ["policy_delay", "[1, inf)"]),
+    "zero_torch_threads": (QMIX, ["torch_threads=0"], ["torch_threads"]),
+    "zero_max_cycles": (QMIX, ["env_args.max_cycles=0"], ["env_args.max_cycles"]),
+    "one_piston": (QMIX, ["env_args.n_pistons=1"], ["env_args.n_pistons", "[2, inf)"]),
+    "buffer_smaller_than_batch": (QMIX, ["buffer_size=10", "batch_size=20"], ["buffer_size", "batch_size"]),
+    "negative_updates_per_round": (QMIX, ["updates_per_round=-1"], ["updates_per_round"]),
+    "fractional_agent_index": (JAD3, ["env_args.n_pistons=3", "actor_groups=[[0,0.5],[1,2]]"], ["actor_groups"]),
+    "huge_test_nepisode": (QMIX, ["test_nepisode=100000000"], ["test_nepisode", "[1, 1000]"]),
+    "evaluate_without_checkpoint": (QMIX, ["evaluate=True"], ["evaluate", "checkpoint_path"]),
+    "bad_choice": (JAD3, ["actor_update=both"], ["actor_update", "'individual'", "'joint'"]),
+    "joint_without_mixer": (JAD3, ["actor_update=joint", "mixer=''"], ["actor_update", "mixer"]),
+    "negative_seed": (QMIX, ["seed=-3"], ["seed"]),
+    "zero_env_step_timeout": (JAD3, ["env_step_timeout=0.0"], ["env_step_timeout"]),
+    "results_path_is_a_file": (QMIX, ["local_results_path=/etc/hostname"], ["local_results_path", "not a directory"]),
+    "results_path_unwritable": (QMIX, ["local_results_path=/proc/decomarl_results"], ["local_results_path",
+                                                                                      "cannot write"]),
+}
+IN_PROCESS_CASES.update(RANGE_CASES)
 
 
 @pytest.mark.parametrize("case", list(IN_PROCESS_CASES))
@@ -262,7 +291,7 @@ def test_tuned_layer_goes_after_the_alg_and_before_overrides(config_copy):
     assert build_config("qmix", "pistonball", {"grad_norm_clip": 3.0})["grad_norm_clip"] == 3.0
     assert build_config("vdn", "pistonball", {})["grad_norm_clip"] == 0.5   # no tuned file for vdn
     assert layer_paths("qmix", "pistonball")[-1].endswith(os.path.join("algs", "qmix", "pistonball.yaml"))
-    assert len(layer_paths("vdn", "pistonball")) == 3
+    assert [os.path.basename(p) for p in layer_paths("vdn", "pistonball")][2:] == ["qmix.yaml", "vdn.yaml"]  # vdn extends qmix
 
 
 @pytest.mark.parametrize("text, needle", [("bogus_key: 1\n", "bogus_key"), ("t_max: fast\n", "t_max")])

@@ -45,9 +45,8 @@ def _write_plugin(root) -> None:
 
 
 def _write_alg(path, plugins: list[str] | None) -> None:
-    with open(os.path.join(CONFIG_DIR, "algs", "qmix.yaml")) as f:
-        alg = yaml.safe_load(f)
-    alg["learner"] = "counting_q_learner"
+    """A user's alg YAML: QMIX's settings (``extends: qmix``) with the plugin's learner."""
+    alg = {"extends": "qmix", "learner": "counting_q_learner"}
     if plugins is not None:
         alg["plugins"] = plugins
     path.write_text(yaml.safe_dump(alg))

@@ -1,35 +1,38 @@
 # Defaults for every run. envs/<name>.yaml, then algs/<name>.yaml, then `with` overrides
-# replace these. Every key a run may set is declared in one of the three files.
+# replace these. Every key a run may set is declared in one of the three files, with its type
+# and range after the '#' (`<type>[?] [range] | description`, see src/config_schema.py).
 
 # --- components (names from the registries) ---
-runner: episode          # episode: one env, whole episodes
-mac: discrete            # controller
-batch_size_run: 1        # envs collecting in parallel
-single_agent_view: false  # one agent: global state in, the whole action out (TD3/DQN baselines)
-plugins: []              # modules to import first, e.g. [my_pkg.my_learner]: they may register components
+runner: episode          # str | runner: episode (one env, whole episodes) or parallel (transitions, batch_size_run envs)
+mac: discrete            # str | controller
+batch_size_run: 1        # int [1, 256] | envs collecting in parallel (each in its own process when > 1)
+single_agent_view: false  # bool | one agent: global state in, the whole action out (TD3/DQN baselines)
+plugins: []              # strs | modules to import first, e.g. [my_pkg.my_learner]: they may register components
 
 # --- run length, testing, logging ---
-t_max: 100000            # env steps
-test_interval: 5000      # env steps between test phases
-test_nepisode: 25        # greedy test episodes per test phase
-test_seed: 1000000       # test episodes use seeds test_seed .. test_seed + test_nepisode - 1, at every test
-log_interval: 5000       # env steps between console lines
-use_tensorboard: true    # event file in <run dir>/tb
-use_tqdm: true           # progress bar (Sacred's captured output keeps one line of it)
-local_results_path: results   # run dirs go to <this>/sacred/<env-config>/<config>/<id>/
+t_max: 100000            # int [1, inf) | env steps
+test_interval: 5000      # int [1, inf) | env steps between test phases
+test_nepisode: 25        # int [1, 1000] | greedy test episodes per test phase
+test_seed: 1000000       # int [0, 4294967295] | test episodes use seeds test_seed .. test_seed + test_nepisode - 1, at every test
+log_interval: 5000       # int [1, inf) | env steps between console lines (metrics.json is flushed then too)
+use_tensorboard: true    # bool | event file in <run dir>/tb
+use_tqdm: true           # bool | progress bar (Sacred's captured output keeps one line of it)
+local_results_path: results   # str | run dirs go to <this>/sacred/<env-config>/<config>/<id>/
+env_step_timeout: 600.0  # float (0, inf) | seconds an env worker may take to answer one call before the run stops naming it
 
 # --- checkpoints ---
-save_model: true
-save_model_interval: 50000    # env steps
-checkpoint_path: ""      # a run dir (or its models/ dir, or a checkpoint.pt) to load from
-load_step: 0             # 0: latest; else the saved step closest to this
-evaluate: false          # with checkpoint_path: only run the test episodes
+save_model: true         # bool | write checkpoints
+save_model_interval: 50000    # int [1, inf) | env steps between checkpoints
+save_buffer: true        # bool | checkpoints hold the replay buffer (needed for a bit-exact resume; large on MuJoCo)
+checkpoint_path: ""      # str | a run dir (or its models/ dir, or a checkpoint.pt) to load from
+load_step: 0             # int [0, inf) | 0: latest; else the saved step closest to this
+evaluate: false          # bool | with checkpoint_path: only run the test episodes
 
 # --- learning (common) ---
-gamma: 0.99
-batch_size: 20           # episodes (recurrent) or transitions (feed-forward)
-buffer_size: 1000        # episodes or transitions
-updates_per_round: 0     # learner updates after each collection round; 0: one per new episode/transition
-lr: 0.001
-grad_norm_clip: 0.5
-torch_threads: 1         # 1 when runs share the cores; 2 makes one continuous run alone ~1.2x faster (docs/performance.md)
+gamma: 0.99              # float [0, 1] | discount factor
+batch_size: 20           # int [1, inf) | episodes (recurrent) or transitions (feed-forward) per update
+buffer_size: 1000        # int [1, inf) | episodes or transitions kept (at least batch_size)
+updates_per_round: 0     # int [0, inf) | learner updates after each collection round; 0: one per new episode/transition
+lr: 0.001                # float (0, inf) | learning rate
+grad_norm_clip: 0.5      # float (0, inf) | max gradient norm
+torch_threads: 1         # int [1, 256] | 1 when runs share the cores; 2 makes one continuous run alone ~1.2x faster (docs/performance.md)

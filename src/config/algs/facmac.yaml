@@ -1,31 +1,31 @@
 # FACMAC (thesis §5.3) with its best continuous-Pistonball settings (§7.2.2): σ 0.2 -> 0.05,
-# grad-norm clip 50, mixer 32.
-learner: facmac
-runner: parallel
-mac: continuous
-actor: mlp_actor
-actor_hidden_dim: 64
-actor_groups: shared
-critic: agent
-critic_hidden_dim: 64
-critic_groups: shared
-obs_agent_id: false
-obs_history: 0
-mixer: qmix
-mixer_args:
-  mixing_embed_dim: 32
-  hypernet_layers: 1
-  hypernet_embed: 64
-  monotonic: true        # false: FACMAC's non-monotonic mixing
-sigma_start: 0.2
-sigma_finish: 0.05
-sigma_anneal_time: 0
-start_steps: 0
-actor_lr: 0.001
-critic_lr: 0.001
-actor_grad_norm_clip: 50.0
-actor_preact_reg: 0.0    # λ of a λ·E[z²] penalty on the pre-tanh actor output (0: off, as in the thesis)
-critic_grad_norm_clip: 50.0
-target_tau: 0.005
-batch_size: 100
-compile: true            # critic and actor losses as torch.compile graphs (~1.4x faster updates; 5-30 s to compile at the start)
+# grad-norm clip 50, mixer 32. The other continuous methods extend this file.
+learner: facmac          # str | learner (registry `learners`)
+runner: parallel         # str | runner: parallel collects transitions from batch_size_run envs
+mac: continuous          # str | controller: deterministic actors with Gaussian exploration
+actor: mlp_actor         # str | actor network (registry `agents`)
+actor_hidden_dim: 64     # int [1, inf) | actor hidden units
+actor_groups: shared     # groups | which agents share an actor: shared | individual | [[0], [1, 2, ...]]
+critic: agent            # str | critic (registry `critics`): agent (per-agent Q_a) or central
+critic_hidden_dim: 64    # int [1, inf) | critic hidden units
+critic_groups: shared    # groups | which agents share a critic
+obs_agent_id: false      # bool | one-hot agent id appended to actor and critic inputs
+obs_history: 0           # int [0, inf) | K previous (observation, action) pairs fed with the observation
+mixer: qmix              # str | mixer (registry `mixers`); '' for none
+mixer_args:              # dict? | passed to the mixer
+  mixing_embed_dim: 32   # int [1, inf) | mixing network width
+  hypernet_layers: 1     # int [1, 2] | layers of each hypernetwork
+  hypernet_embed: 64     # int [1, inf) | hypernetwork hidden units when hypernet_layers is 2
+  monotonic: true        # bool | abs() on the mixing weights; false: FACMAC's non-monotonic mixing
+sigma_start: 0.2         # float [0, inf) | exploration noise σ, decayed linearly
+sigma_finish: 0.05       # float [0, inf) | σ at the end of the decay
+sigma_anneal_time: 0     # int [0, inf) | env steps of the σ decay; 0: over the whole run (t_max)
+start_steps: 0           # int [0, inf) | uniform random actions for the first env steps
+actor_lr: 0.001          # float (0, inf) | actor learning rate
+critic_lr: 0.001         # float (0, inf) | critic (+ mixer) learning rate
+actor_grad_norm_clip: 50.0   # float (0, inf) | actor max gradient norm
+actor_preact_reg: 0.0    # float [0, inf) | λ of a λ·E[z²] penalty on the pre-tanh actor output (0: off, as in the thesis)
+critic_grad_norm_clip: 50.0  # float (0, inf) | critic (+ mixer) max gradient norm
+target_tau: 0.005        # float (0, 1] | Polyak step of the target networks
+batch_size: 100          # int [1, inf) | transitions per update
+compile: true            # bool | critic and actor losses as torch.compile graphs (~1.4x faster updates; 5-30 s to compile at the start)

@@ -1,19 +1,6 @@
-# IQL with the thesis's settings (§7.1.3): no mixer, 256 units, ε over 70k.
-learner: q_learner
-mac: discrete
-agent: rnn
+# IQL with the thesis's settings (§7.1.3): QMIX's learner without a mixer, 256 units, ε over 70k.
+extends: qmix
 hidden_dim: 256
-agent_groups: shared
-obs_last_action: true
-obs_agent_id: false
 mixer: ""
-mixer_args: {}
-epsilon_start: 1.0
-epsilon_finish: 0.05
+mixer_args: null
 epsilon_anneal_time: 70000
-double_q: true
-standardise_rewards: false
-target_update_mode: hard
-target_update_interval: 200
-target_tau: 0.005
-grad_norm_clip: 50.0

@@ -1,19 +1,6 @@
 # VDN with the thesis's settings (§7.1.2): as QMIX, sum mixer, ε over 50k, grad-norm clip 0.5.
-learner: q_learner
-mac: discrete
-agent: rnn
-hidden_dim: 64
-agent_groups: shared
-obs_last_action: true
-obs_agent_id: false
+extends: qmix
 mixer: vdn
-mixer_args: {}
-epsilon_start: 1.0
-epsilon_finish: 0.05
+mixer_args: null
 epsilon_anneal_time: 50000
-double_q: true
-standardise_rewards: false
-target_update_mode: hard
-target_update_interval: 200
-target_tau: 0.005
 grad_norm_clip: 0.5
