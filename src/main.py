@@ -1,8 +1,11 @@
 """Entry point: ``python src/main.py --config=qmix --env-config=pistonball with key=value ...``.
 
 The config is ``config/default.yaml`` <- ``config/envs/<env>.yaml`` <- ``config/algs/<alg>.yaml``
-<- ``with`` overrides. It is validated in full before Sacred starts, so bad input ends with one
-line on stderr, exit code 2, and no run directory written.
+<- ``with`` overrides. It is validated in full before Sacred starts (every key's type and range,
+the components, the env, the checkpoint to load, the results folder), so bad input ends with one
+line on stderr, exit code 2, and no run directory written. A run that fails (a non-finite loss, a
+dead env worker, ...) ends with one line and exit code 1 (status FAILED, the traceback in
+run.json); SIGTERM / SIGINT end it with a checkpoint, status INTERRUPTED and exit code 128 + signal.
 """
 from __future__ import annotations
 
@@ -15,19 +18,22 @@ import warnings
 # Sacred imports pkg_resources, whose deprecation warning would break the one-line error contract
 warnings.filterwarnings("ignore", message="pkg_resources is deprecated", category=UserWarning)
 
+from docopt import docopt  # noqa: E402 - Sacred's own command-line parser
 from sacred import SETTINGS, Experiment  # noqa: E402
 from sacred.arg_parser import get_config_updates
-from sacred.observers import FileStorageObserver
-from sacred.utils import apply_backspaces_and_linefeeds
+from sacred.utils import SacredError, apply_backspaces_and_linefeeds, ensure_wellformed_argv, format_sacred_error
 
 from decomarl.config_loader import ConfigError, build_config, layer_paths, load_layers
 from decomarl.config_view import FrozenConfig
+from decomarl.errors import RunError, RunInterrupted
 from decomarl.registry import RegistryError, load_components
 from decomarl.validate import validate
 from decomarl.run import run_experiment
 from decomarl.utils.logging import Logger, console_logger
+from decomarl.utils.sacred_files import DurableFileStorageObserver, flush_run
 
 SETTINGS.CAPTURE_MODE = "sys"  # "fd" drops the tail of cout.txt under load
+SETTINGS.DEFAULT_BEAT_INTERVAL = 0  # no heartbeat thread: the loop flushes at log intervals (flush_run)
 
 
 def split_argv(argv: list[str]) -> tuple[str, str, list[str], list[str]]:
@@ -87,12 +93,43 @@ def make_experiment(alg: str, env: str, layers: dict[str, Any]) -> Experiment:
         cfg = FrozenConfig(_config)
         run_dir = _run.observers[0].dir if _run.observers else None
         tb_dir = os.path.join(run_dir, "tb") if (run_dir and cfg.use_tensorboard) else None
-        logger = Logger(console_logger(), _run, tb_dir)
+        logger = Logger(console_logger(), _run, tb_dir, flush=lambda: flush_run(_run))
         logger.console.info(f"run directory: {run_dir}")
         logger.console.info("config layers: " + " <- ".join(os.path.relpath(p) for p in layer_paths(alg, env)))
-        return run_experiment(cfg, logger, run_dir)
+        try:
+            return run_experiment(cfg, logger, run_dir)
+        except RunError as e:
+            logger.console.error(str(e))  # into cout.txt too
+            raise
+        finally:
+            flush_run(_run)
 
     return ex
+
+
+def run_sacred(ex: Experiment, argv: list[str]) -> int:
+    """Sacred's ``run_commandline`` with one-line errors: a ``RunError`` prints its message (the
+    traceback is in run.json), an interrupt its signal; anything else is a bug and shows its traceback."""
+    argv = ensure_wellformed_argv(argv)
+    short_usage, _, internal_usage = ex.get_usage()
+    args = docopt(internal_usage, [str(a) for a in argv[1:]], default_help=False)
+    config_updates, named_configs = get_config_updates(args["UPDATE"])
+    try:
+        run = ex.run(args.get("COMMAND") or ex.default_command, config_updates, named_configs, info={},
+                     meta_info={}, options=args)
+    except RunError as e:
+        print(f"decomarl: error: {e}", file=sys.stderr)
+        return 1
+    except RunInterrupted as e:
+        print(f"decomarl: interrupted: {e}", file=sys.stderr)
+        return 128 + e.signum
+    except KeyboardInterrupt:
+        print("decomarl: interrupted (second SIGINT): no checkpoint saved", file=sys.stderr)
+        return 130
+    except SacredError as e:
+        print(format_sacred_error(e, short_usage), file=sys.stderr)
+        return 1
+    return 0 if run is not None and run.status == "COMPLETED" else 1
 
 
 def main(argv: list[str]) -> int:
@@ -102,12 +139,10 @@ def main(argv: list[str]) -> int:
         print(f"decomarl: error: {e}", file=sys.stderr)
         return 2
     ex = make_experiment(alg, env, layers)
-    results = layers.get("local_results_path", "results")
     overrides, _ = get_config_updates(split_argv(argv[1:])[3])
-    results = overrides.get("local_results_path", results)
-    ex.observers.append(FileStorageObserver(os.path.join(results, "sacred", stem(env), stem(alg))))
-    run = ex.run_commandline([argv[0], *rest])
-    return 0 if run is not None and run.status == "COMPLETED" else 1
+    results = overrides.get("local_results_path", layers.get("local_results_path", "results"))
+    ex.observers.append(DurableFileStorageObserver(os.path.join(results, "sacred", stem(env), stem(alg))))
+    return run_sacred(ex, [argv[0], *rest])
 
 
 if __name__ == "__main__":

@@ -1,18 +1,32 @@
-"""The body of one experiment: build the components from the config, train, test, checkpoint."""
+"""The body of one experiment: build the components from the config, train, test, checkpoint.
+
+The loop is collect a round → the round's updates → test / log / checkpoint when due. Every
+piece of its state (counters, the open log window, updates still owed to the round) lives in
+``LoopState`` and goes into the checkpoint with the learner, buffer, runner and every random
+generator, so a run resumed from any checkpoint continues exactly as the uninterrupted run.
+A non-finite training statistic stops the run at once (``NonFiniteError``); SIGTERM / SIGINT
+save a checkpoint at the next safe point and end the run as INTERRUPTED (``RunInterrupted``).
+"""
 from __future__ import annotations
 
 import logging
+import math
 import random
+import signal
 import sys
+import threading
 import time
+from dataclasses import asdict, dataclass, field
 from typing import Any
 
 import numpy as np
 import torch
 from tqdm import tqdm
 
+from .errors import CheckpointError, NonFiniteError, RunInterrupted
 from .registry import buffers, controllers, learners, runners
-from .utils.checkpoint import find_checkpoint, load_checkpoint, save_checkpoint
+from .utils.checkpoint import (check_fits, check_meta, generators, global_rng_state, load_checkpoint,
+                               run_meta, save_checkpoint, set_global_rng_state)
 from .utils.logging import Logger, mean_stats
 
 
@@ -20,6 +34,23 @@ def set_seed(seed: int) -> None:
     random.seed(seed)
     np.random.seed(seed)
     torch.manual_seed(seed)
+
+
+@dataclass
+class LoopState:
+    """What the training loop carries between rounds (checkpointed)."""
+
+    last_test: int = 0
+    last_log: int = 0
+    last_save: int = 0
+    best_test: float = -math.inf
+    returns: list[float] = field(default_factory=list)  # training returns of the open log window
+    update_stats: list[dict[str, float]] = field(default_factory=list)
+    new_data: int = 0  # samples collected in the open log window
+    window_env: int = 0  # t_env and update count where the open log window began
+    window_updates: int = 0
+    pending_updates: int = 0  # updates still owed to the round just collected
+    n_updates: int = 0
 
 
 class Experiment:
@@ -37,77 +68,134 @@ class Experiment:
         self.learner = learners.get(cfg.learner)(self.mac, self.info, cfg)
         self.buffer = buffers.get(self.learner.buffer)(self.info, int(cfg.buffer_size), seed=int(cfg.seed),
                                                        obs_dim=getattr(self.mac, "input_dim", None))
-        self.n_updates = 0
-        self.best_test = -float("inf")
+        self.loop = LoopState()
+        self.stop_signal: int | None = None
+        self.last_checkpoint: str | None = None
+
+    @property
+    def n_updates(self) -> int:
+        return self.loop.n_updates
 
     # --- checkpoints -------------------------------------------------------------------
+    def generators(self) -> dict[str, torch.Generator]:
+        """The run's own random generators: exploration, learner noise, replay sampling."""
+        return generators(self.mac, self.learner, self.buffer)
+
     def save(self) -> None:
         if self.run_dir is None:
             return
-        path = save_checkpoint(self.run_dir, self.runner.t_env, self.learner,
-                               {"episodes": self.runner.episodes, "n_updates": self.n_updates})
-        self.console.info(f"saved checkpoint {path}")
+        state = {"meta": run_meta(self.cfg, self.info), "episodes": self.runner.episodes,
+                 "n_updates": self.n_updates, "learner": self.learner.state_dict(),
+                 "runner": self.runner.state_dict(), "loop": asdict(self.loop), "rng": global_rng_state(),
+                 "generators": {k: g.get_state() for k, g in self.generators().items()}}
+        if self.cfg.save_buffer:
+            state["buffer"] = self.buffer.state_dict()
+        self.last_checkpoint = save_checkpoint(self.run_dir, self.runner.t_env, state)
+        self.console.info(f"saved checkpoint {self.last_checkpoint}")
+        self.logger.flush()
 
-    def load(self) -> None:
-        path = find_checkpoint(self.cfg.checkpoint_path, int(self.cfg.load_step))
-        ckpt = load_checkpoint(path)
-        self.learner.load_state_dict(ckpt["learner"])
+    def load(self, resume: bool) -> None:
+        """Load the learner from ``checkpoint_path``; ``resume``: also everything else (see module doc)."""
+        path, ckpt = load_checkpoint(self.cfg.checkpoint_path, int(self.cfg.load_step), warn=self.console.warning)
+        check_meta(path, ckpt, run_meta(self.cfg, self.info))
+        check_fits(path, ckpt["learner"], self.learner.state_dict())
+        try:
+            self.learner.load_state_dict(ckpt["learner"])
+        except (KeyError, RuntimeError, ValueError) as e:
+            raise CheckpointError(f"{path}: does not fit this learner ({str(e).splitlines()[0]})") from None
         self.runner.t_env, self.runner.episodes = int(ckpt["t_env"]), int(ckpt["episodes"])
-        self.n_updates = int(ckpt["n_updates"])
+        self.loop.n_updates = int(ckpt["n_updates"])
         self.console.info(f"loaded checkpoint {path} (t_env {self.runner.t_env})")
+        if resume:
+            self.restore(path, ckpt)
+
+    def restore(self, path: str, ckpt: dict[str, Any]) -> None:
+        """Buffer, runner (env generators), loop state and every generator, for an exact resume."""
+        missing = [k for k in ("runner", "loop", "rng", "generators", "buffer") if k not in ckpt]
+        if "runner" in ckpt:
+            self.runner.load_state_dict(ckpt["runner"])
+        if "loop" in ckpt:
+            self.loop = LoopState(**ckpt["loop"])
+        else:
+            self.loop.last_test = self.loop.last_log = self.loop.last_save = self.runner.t_env
+        if "buffer" in ckpt:
+            self.buffer.load_state_dict(ckpt["buffer"])
+        if "rng" in ckpt:
+            set_global_rng_state(ckpt["rng"])
+        for name, g in self.generators().items():
+            if name in ckpt.get("generators", {}):
+                g.set_state(ckpt["generators"][name])
+        if missing:
+            self.console.warning(f"{path}: has no {', '.join(missing)} (save_buffer=False or an older checkpoint): "
+                                 f"training continues, but not bit-exactly as the uninterrupted run would")
 
     # --- evaluation ------------------------------------------------------------------------
     def test(self) -> dict[str, float]:
         stats = self.runner.run_tests()
         for k, v in stats.items():
             self.logger.log_stat(k, v, self.runner.t_env)
-        self.best_test = max(self.best_test, stats["test_return_mean"])
+        self.loop.best_test = max(self.loop.best_test, stats["test_return_mean"])
+        self.logger.flush()
         return stats
+
+    # --- signals -----------------------------------------------------------------------------
+    def _on_signal(self, signum: int, frame: Any) -> None:  # noqa: ARG002 - signal handler signature
+        if self.stop_signal is not None and signum == signal.SIGINT:
+            raise KeyboardInterrupt  # a second Ctrl-C: stop now, without a checkpoint
+        self.stop_signal = signum
+
+    def stop_if_signalled(self) -> None:
+        """At a safe point: after a SIGTERM / SIGINT, save a checkpoint and end the run."""
+        if self.stop_signal is None:
+            return
+        if self.cfg.save_model:
+            self.save()
+        name = signal.Signals(self.stop_signal).name
+        where = f"checkpoint {self.last_checkpoint}" if self.last_checkpoint else "no checkpoint (save_model=False)"
+        msg = f"stopped by {name} at t_env {self.runner.t_env}; {where}"
+        self.console.warning(msg)
+        raise RunInterrupted(msg, self.stop_signal)
 
     # --- training ----------------------------------------------------------------------------
     def train(self) -> dict[str, float]:
-        cfg, runner = self.cfg, self.runner
+        cfg = self.cfg
         if cfg.checkpoint_path:
-            self.load()
+            self.load(resume=not cfg.evaluate)
         if cfg.evaluate:
             stats = self.test()
-            self.logger.print_recent(runner.t_env)
+            self.logger.print_recent(self.runner.t_env)
             return stats
+        handlers = {}
+        if threading.current_thread() is threading.main_thread():
+            handlers = {s: signal.signal(s, self._on_signal) for s in (signal.SIGTERM, signal.SIGINT)}
+        try:
+            return self._train()
+        finally:
+            for s, h in handlers.items():
+                signal.signal(s, h)
 
-        last_test = last_log = last_save = runner.t_env
-        returns: list[float] = []
-        update_stats: list[dict[str, float]] = []
-        new_data = 0
+    def _train(self) -> dict[str, float]:
+        cfg, runner, loop = self.cfg, self.runner, self.loop
         t_start, t0_env, t0_upd = time.time(), runner.t_env, self.n_updates
-        window = (t_start, runner.t_env, self.n_updates)  # start of the current log window
-        self.test()
+        self.window_start = t_start
+        if not cfg.checkpoint_path:
+            loop.last_test = loop.last_log = loop.last_save = loop.window_env = runner.t_env
+            self.test()
         bar = tqdm(total=int(cfg.t_max), initial=runner.t_env, disable=not cfg.use_tqdm, file=sys.stderr,
                    mininterval=5.0, unit="step", dynamic_ncols=False, ncols=80)
+        if loop.pending_updates:  # resumed in the middle of a round's updates
+            self.finish_round()
         while runner.t_env < cfg.t_max:
+            self.stop_if_signalled()
             t_before = runner.t_env
             data, rets = runner.run(test_mode=False)
-            returns += rets
+            loop.returns += rets
             self.buffer.insert(data)
-            new_data += runner.t_env - t_before
+            loop.new_data += runner.t_env - t_before
             # default: one mini-batch per new sample (episode or transition), the thesis's rule
-            for _ in range(int(cfg.updates_per_round) or data.n_samples):
-                if not self.buffer.can_sample(int(cfg.batch_size)):
-                    break
-                update_stats.append(self.learner.train(self.buffer.sample(int(cfg.batch_size)), runner.t_env))
-                self.n_updates += 1
+            loop.pending_updates = int(cfg.updates_per_round) or data.n_samples
+            self.finish_round()
             bar.update(min(runner.t_env, int(cfg.t_max)) - bar.n)
-
-            if runner.t_env - last_test >= cfg.test_interval:
-                last_test = runner.t_env
-                self.test()
-            if cfg.save_model and runner.t_env - last_save >= cfg.save_model_interval:
-                last_save = runner.t_env
-                self.save()
-            if runner.t_env - last_log >= cfg.log_interval:
-                last_log = runner.t_env
-                self.log_window(returns, update_stats, new_data, window)
-                window = (time.time(), runner.t_env, self.n_updates)
-                returns, update_stats, new_data = [], [], 0
         bar.close()
         final = self.test()
         if cfg.save_model:
@@ -115,27 +203,63 @@ class Experiment:
         wall = time.time() - t_start
         self.logger.print_recent(runner.t_env)
         self.console.info(f"finished: {runner.t_env - t0_env} env steps, {self.n_updates - t0_upd} updates "
-                          f"in {wall:.1f} s; best test return {self.best_test:.2f}")
-        return {**final, "best_test_return_mean": self.best_test, "wall_clock_s": wall, "t_env": runner.t_env}
+                          f"in {wall:.1f} s; best test return {loop.best_test:.2f}")
+        return {**final, "best_test_return_mean": loop.best_test, "wall_clock_s": wall, "t_env": runner.t_env}
 
-    def log_window(self, returns: list[float], update_stats: list[dict[str, float]], new_data: int,
-                   window: tuple[float, int, int]) -> None:
+    def finish_round(self) -> None:
+        """The round's updates, then a test, a log line and a checkpoint when each is due."""
+        cfg, loop, t = self.cfg, self.loop, self.runner.t_env
+        while loop.pending_updates > 0:
+            self.stop_if_signalled()
+            if not self.buffer.can_sample(int(cfg.batch_size)):
+                loop.pending_updates = 0
+                break
+            stats = self.learner.train(self.buffer.sample(int(cfg.batch_size)), t)
+            loop.n_updates += 1
+            loop.pending_updates -= 1
+            check_finite(stats, t, loop.n_updates, self.last_checkpoint)
+            loop.update_stats.append(stats)
+        if t - loop.last_test >= cfg.test_interval:
+            loop.last_test = t
+            self.test()
+        if t - loop.last_log >= cfg.log_interval:
+            loop.last_log = t
+            self.log_window()
+        if cfg.save_model and t - loop.last_save >= cfg.save_model_interval:
+            loop.last_save = t
+            self.save()
+
+    def log_window(self) -> None:
         """Log the stats of one log interval: returns, exploration, learner stats and rates."""
-        (win_time, win_env, win_upd), now, t = window, time.time(), self.runner.t_env
+        loop, now, t = self.loop, time.time(), self.runner.t_env
         self.logger.log_stat("episode", self.runner.episodes, t)
-        self.logger.log_stat("return_mean", float(np.mean(returns)), t)
+        if loop.returns:
+            self.logger.log_stat("return_mean", float(np.mean(loop.returns)), t)
         for k, v in self.mac.exploration(t).items():
             self.logger.log_stat(k, v, t)
-        for k, v in mean_stats(update_stats).items():
+        for k, v in mean_stats(loop.update_stats).items():
             self.logger.log_stat(k, v, t)
-        self.logger.log_stat("env_steps_per_s", (t - win_env) / (now - win_time), t)
-        self.logger.log_stat("updates_per_s", (self.n_updates - win_upd) / (now - win_time), t)
-        self.logger.log_stat("update_to_data", (self.n_updates - win_upd) / max(new_data, 1), t)
+        self.logger.log_stat("env_steps_per_s", (t - loop.window_env) / max(now - self.window_start, 1e-9), t)
+        self.logger.log_stat("updates_per_s", (self.n_updates - loop.window_updates) / max(now - self.window_start, 1e-9), t)
+        self.logger.log_stat("update_to_data", (self.n_updates - loop.window_updates) / max(loop.new_data, 1), t)
         self.logger.print_recent(t)
+        self.logger.flush()
+        self.window_start, loop.window_env, loop.window_updates = now, t, self.n_updates
+        loop.returns, loop.update_stats, loop.new_data = [], [], 0
 
     def close(self) -> None:
         self.runner.close()
         self.logger.close()
+
+
+def check_finite(stats: dict[str, float], t_env: int, update: int, last_checkpoint: str | None) -> None:
+    """Raise ``NonFiniteError`` naming the first NaN/inf statistic of an update (loss, gradient
+    norm, Q value): the weights it produced are never checkpointed."""
+    for k, v in stats.items():
+        if not math.isfinite(v):
+            kept = f"last checkpoint {last_checkpoint}" if last_checkpoint else "no checkpoint written yet"
+            raise NonFiniteError(f"non-finite {k} ({v}) at t_env {t_env}, update {update}; run stopped, "
+                                 f"{kept} (try a lower lr or grad_norm_clip)")
 
 
 def run_experiment(cfg: Any, logger: Logger, run_dir: str | None) -> dict[str, float]:

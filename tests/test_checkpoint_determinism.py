@@ -120,9 +120,7 @@ def test_evaluate_from_checkpoint_reproduces_final_test(runs):
 def test_resume_continues_from_checkpoint(runs):
     saved_t = runs["saved_t"]
     steps, tests = _series(runs["resume"], "test_return_mean")
-    _, saved_tests = _series(runs["a1"], "test_return_mean")
-    assert steps[0] == saved_t  # the first test is at the loaded t_env, not 0
-    assert tests[0] == saved_tests[-1]  # ... with the loaded weights
+    assert steps[0] > saved_t  # training continues from the loaded t_env (the test there was the saved run's)
     assert steps[-1] >= saved_t + 500
     ep_steps, episodes = _series(runs["resume"], "episode")
     ckpt = torch.load(os.path.join(runs["a1"], "models", str(saved_t), "checkpoint.pt"), weights_only=True)
@@ -147,7 +145,7 @@ def test_find_checkpoint_paths_and_load_step(tmp_path):
     assert find_checkpoint(str(run), load_step=300) == f(100)
     assert find_checkpoint(str(run), load_step=700) == f(800)
     assert find_checkpoint(str(run), load_step=10**6) == f(1500)
-    with pytest.raises(FileNotFoundError, match="no such directory"):
+    with pytest.raises(FileNotFoundError, match="no such file or directory"):
         find_checkpoint(str(tmp_path / "nope"))
     (tmp_path / "empty").mkdir()
     with pytest.raises(FileNotFoundError, match="no checkpoints"):

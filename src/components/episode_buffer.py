@@ -13,6 +13,7 @@ import torch
 
 from ..envs.base import EnvInfo
 from ..registry import buffers
+from .ring import load_ring, ring_state
 
 
 @dataclass
@@ -111,5 +112,11 @@ class EpisodeBuffer:
             reward=self.reward[idx, :T], terminated=self.terminated[idx, :T],
             truncated=self.truncated[idx, :T], filled=self.filled[idx, :T])
 
+    FIELDS = ("obs", "state", "avail_actions", "actions", "reward", "terminated", "truncated", "filled", "lengths")
+
     def state_dict(self) -> dict:
-        return {"index": self.index, "size": self.size}
+        """The stored episodes (only the filled slots) and the ring position."""
+        return ring_state(self, self.FIELDS)
+
+    def load_state_dict(self, d: dict) -> None:
+        load_ring(self, d, self.FIELDS)

@@ -13,6 +13,7 @@ import torch
 
 from ..envs.base import EnvInfo
 from ..registry import buffers
+from .ring import load_ring, ring_state
 
 
 @dataclass
@@ -63,13 +64,22 @@ class TransitionBuffer:
     def insert(self, chunk: TransitionChunk) -> None:
         n = chunk.n_samples
         idx = (self.index + torch.arange(n)) % self.capacity
-        for name in ("obs", "next_obs", "state", "next_state", "actions", "reward", "terminated"):
+        for name in self.FIELDS:
             getattr(self, name)[idx] = torch.as_tensor(getattr(chunk, name), dtype=torch.float32)
         self.index = (self.index + n) % self.capacity
         self.size = min(self.size + n, self.capacity)
 
     def can_sample(self, batch_size: int) -> bool:
         return self.size >= batch_size
+
+    FIELDS = ("obs", "next_obs", "state", "next_state", "actions", "reward", "terminated")
+
+    def state_dict(self) -> dict:
+        """The stored transitions (only the filled slots) and the ring position."""
+        return ring_state(self, self.FIELDS)
+
+    def load_state_dict(self, d: dict) -> None:
+        load_ring(self, d, self.FIELDS)
 
     def sample(self, batch_size: int) -> TransitionBatch:
         idx = torch.randint(0, self.size, (batch_size,), generator=self.generator)

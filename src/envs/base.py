@@ -76,11 +76,49 @@ class MultiAgentEnv:
         """An RGB frame (H, W, 3) uint8."""
         raise NotImplementedError
 
+    def rng_state(self) -> Any:
+        """The state of the env's random generators between episodes (plain dicts, lists and ints),
+        saved in checkpoints so that a resumed run draws the same episodes as an uninterrupted
+        one. ``None``: this env cannot save it (a resumed run is then not bit-exact; the run says so)."""
+        return None
+
+    def set_rng_state(self, state: Any) -> None:
+        """Restore what ``rng_state`` returned."""
+        raise NotImplementedError(f"{type(self).__name__} does not restore random-generator states")
+
     def close(self) -> None:
         pass
 
     def get_stats(self) -> dict[str, float]:
         return {}
+
+
+def generator_state(g: np.random.Generator) -> dict:
+    """A numpy ``Generator``'s bit-generator state with arrays as lists (checkpoint-safe)."""
+    return _plain(g.bit_generator.state)
+
+
+def set_generator_state(g: np.random.Generator, state: Mapping[str, Any]) -> None:
+    g.bit_generator.state = _arrays(dict(state), g.bit_generator.state)
+
+
+def _plain(x: Any) -> Any:
+    if isinstance(x, np.ndarray):
+        return x.tolist()
+    if isinstance(x, np.integer):
+        return int(x)
+    if isinstance(x, dict):
+        return {k: _plain(v) for k, v in x.items()}
+    return x
+
+
+def _arrays(saved: Any, like: Any) -> Any:
+    """``saved`` with lists turned back into arrays where ``like`` (a live state) has arrays."""
+    if isinstance(like, np.ndarray):
+        return np.asarray(saved, dtype=like.dtype)
+    if isinstance(like, dict):
+        return {k: _arrays(saved[k], like[k]) for k in saved}
+    return saved
 
 
 def check_env_args(name: str, given: Mapping[str, Any], allowed: Sequence[str]) -> None:

@@ -11,7 +11,7 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 
 from ..registry import envs
-from .base import EnvInfo, MultiAgentEnv
+from .base import EnvInfo, MultiAgentEnv, generator_state, set_generator_state
 
 OBS_FLAGS = 4  # over me, over left neighbour, over right neighbour, ball bottom above my top
 
@@ -114,6 +114,12 @@ class PistonballEnv(MultiAgentEnv):
             return u.render()
         finally:
             u.render_mode = None
+
+    def rng_state(self) -> dict:
+        return generator_state(self._raw.np_random)
+
+    def set_rng_state(self, state: dict) -> None:
+        set_generator_state(self._raw.np_random, state)
 
     def close(self) -> None:
         self._raw.close()

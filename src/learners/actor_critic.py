@@ -24,6 +24,7 @@ import torch.nn as nn
 from ..components.transition_buffer import TransitionBatch
 from ..controllers.continuous import add_agent_id
 from ..envs.base import EnvInfo
+from ..errors import RunError
 from ..modules.grouping import AgentGroups
 from ..registry import critics, mixers
 from .flat_params import FlatParameters
@@ -47,7 +48,7 @@ def compiled(loss: Callable) -> Callable:
         except torch._dynamo.exc.TorchDynamoException as e:
             inner = getattr(e, "inner_exception", e)  # a backend failure wraps the compiler's error
             first = (str(inner).strip().splitlines() or [type(inner).__name__])[0]
-            raise RuntimeError(f"compile: torch.compile of {loss.__qualname__} failed ({first}); "
+            raise RunError(f"compile: torch.compile of {loss.__qualname__} failed ({first}); "
                                f"run with compile=False to train with eager losses") from e
 
     run.graph = graph
@@ -91,7 +92,7 @@ class ActorCriticLearner:
                                          copies=self.n_approx)
         mixer = None
         if cfg.mixer:
-            mixer = mixers.get(cfg.mixer)(n, info.state_shape, copies=self.n_approx, **dict(cfg.mixer_args))
+            mixer = mixers.get(cfg.mixer)(n, info.state_shape, copies=self.n_approx, **dict(cfg.mixer_args or {}))
         return critic, mixer
 
     # --- building blocks -----------------------------------------------------------------

@@ -26,7 +26,7 @@ class QLearner:
 
     def __init__(self, mac: Any, info: EnvInfo, cfg: Any) -> None:
         self.mac, self.cfg = mac, cfg
-        self.mixer = mixers.get(cfg.mixer)(info.n_agents, info.state_shape, **dict(cfg.mixer_args)) if cfg.mixer else None
+        self.mixer = mixers.get(cfg.mixer)(info.n_agents, info.state_shape, **dict(cfg.mixer_args or {})) if cfg.mixer else None
         self.target_mac = copy.deepcopy(mac)
         self.target_mixer = copy.deepcopy(self.mixer)
         self.params = list(mac.parameters()) + (list(self.mixer.parameters()) if self.mixer else [])

@@ -74,6 +74,16 @@ class EpisodeRunner:
             lengths.append(rec.length)
         return summarise_tests(returns, lengths)
 
+    def state_dict(self) -> dict:
+        """Counters and the training env's random generator (test episodes are seeded afresh)."""
+        return {"t_env": self.t_env, "episodes": self.episodes, "seed_next": self._seed_next,
+                "env_rng": [self.env.rng_state()]}
+
+    def load_state_dict(self, d: dict) -> None:
+        self.t_env, self.episodes, self._seed_next = int(d["t_env"]), int(d["episodes"]), d["seed_next"]
+        if d["env_rng"][0] is not None:
+            self.env.set_rng_state(d["env_rng"][0])
+
     def close(self) -> None:
         self.env.close()
         self.test_env.close()

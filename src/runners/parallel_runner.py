@@ -14,6 +14,7 @@ import torch
 from ..components.obs_history import ObsHistory
 from ..components.transition_buffer import TransitionChunk
 from ..envs.base import EnvInfo
+from ..errors import NonFiniteError
 from ..registry import runners
 from .episode_runner import summarise_tests, test_seeds
 from .make_env import make_env
@@ -26,7 +27,7 @@ class ParallelRunner:
         self.cfg = cfg
         self.n_envs = int(cfg.batch_size_run)
         if self.n_envs > 1:
-            self.vec: Any = SubprocVecEnv(cfg.to_dict(), self.n_envs, cfg.plugins)
+            self.vec: Any = SubprocVecEnv(cfg.to_dict(), self.n_envs, cfg.plugins, float(cfg.env_step_timeout))
         else:
             self.vec = InProcessVecEnv([make_env(cfg)])
         self.test_vec = InProcessVecEnv([make_env(cfg) for _ in range(int(cfg.test_nepisode))])
@@ -54,6 +55,9 @@ class ParallelRunner:
         while active.any():
             ids = np.flatnonzero(active)
             actions = self.mac.select_actions(torch.from_numpy(feats[ids]), None, self.t_env, test_mode).numpy()
+            if not np.isfinite(actions).all():
+                raise NonFiniteError(f"non-finite action from the actor at t_env {self.t_env}"
+                                     f"{' (test episode)' if test_mode else ''}; run stopped")
             results = vec.step(ids, actions)
             rew = np.array([r[0] for r in results], np.float32)
             term = np.array([r[1] for r in results], dtype=bool)
@@ -77,19 +81,31 @@ class ParallelRunner:
             chunk.terminated = chunk.terminated.astype(np.float32)  # a time-limit cut is not terminal
         return chunk, returns.tolist(), lengths.tolist()
 
-    def run(self, test_mode: bool = False) -> tuple[TransitionChunk, list[float]]:
-        """One collection round: an episode on every env; the run seed seeds the first round only."""
+    def run(self, test_mode: bool = False) -> tuple[TransitionChunk | None, list[float]]:
+        """One collection round: an episode on every env; the run seed seeds the first round only.
+        ``test_mode``: greedy actions, nothing recorded (no transitions), no steps or episodes counted."""
         seeds: list[int | None] = [None] * self.n_envs
-        if self._first_round:
+        if self._first_round and not test_mode:
             seeds = [int(self.cfg.seed) + i for i in range(self.n_envs)]
             self._first_round = False
-        chunk, returns, _ = self._episodes(self.vec, seeds, test_mode=False)
-        self.episodes += self.n_envs
+        chunk, returns, _ = self._episodes(self.vec, seeds, test_mode=test_mode)
+        if not test_mode:
+            self.episodes += self.n_envs
         return chunk, returns
 
     def run_tests(self) -> dict[str, float]:
         _, returns, lengths = self._episodes(self.test_vec, test_seeds(self.cfg), test_mode=True)
         return summarise_tests(returns, lengths)
+
+    def state_dict(self) -> dict:
+        """Counters and every training env's random generator (test episodes are seeded afresh)."""
+        return {"t_env": self.t_env, "episodes": self.episodes, "first_round": self._first_round,
+                "env_rng": self.vec.rng_states()}
+
+    def load_state_dict(self, d: dict) -> None:
+        self.t_env, self.episodes, self._first_round = int(d["t_env"]), int(d["episodes"]), bool(d["first_round"])
+        if all(s is not None for s in d["env_rng"]):
+            self.vec.set_rng_states(d["env_rng"])
 
     def close(self) -> None:
         self.vec.close()

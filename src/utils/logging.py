@@ -4,7 +4,7 @@ from __future__ import annotations
 import logging
 import sys
 from collections import defaultdict
-from typing import Any
+from typing import Any, Callable
 
 import numpy as np
 
@@ -37,9 +37,11 @@ class Logger:
     CONSOLE_KEYS = ("episode", "return_mean", "epsilon", "sigma", "test_return_mean", "test_ep_length_mean",
                     "loss", "critic_loss", "actor_loss", "env_steps_per_s", "updates_per_s", "update_to_data")
 
-    def __init__(self, console: logging.Logger, sacred_run: Any = None, tb_dir: str | None = None) -> None:
+    def __init__(self, console: logging.Logger, sacred_run: Any = None, tb_dir: str | None = None,
+                 flush: Callable[[], None] | None = None) -> None:
         self.console = console
         self.sacred_run = sacred_run
+        self._flush = flush
         self.writer = None
         if tb_dir:
             from torch.utils.tensorboard import SummaryWriter
@@ -62,6 +64,14 @@ class Logger:
                 v = self.recent[k][-1][1]
                 parts.append(f"{k} {v:.0f}" if k == "episode" else f"{k} {v:.4g}")
         self.console.info(" | ".join(parts))
+
+    def flush(self) -> None:
+        """Write the metrics logged so far to disk (Sacred's metrics.json, the TensorBoard file), so
+        that a killed run loses at most what it logged since the last flush."""
+        if self._flush is not None:
+            self._flush()
+        if self.writer is not None:
+            self.writer.flush()
 
     def close(self) -> None:
         if self.writer is not None:

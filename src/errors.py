@@ -1,0 +1,30 @@
+"""Errors that end a run with one line: what went wrong, where, and what to do.
+
+``main.py`` prints ``RunError`` messages as one line (the traceback stays in the run's
+``run.json``) and exits 1; ``RunInterrupted`` ends a run with status INTERRUPTED.
+"""
+from __future__ import annotations
+
+from sacred.utils import SacredInterrupt
+
+
+class RunError(RuntimeError):
+    """A failure inside a run whose message is one line that names the cause."""
+
+
+class NonFiniteError(RunError):
+    """A loss, gradient norm, Q value or action became NaN or infinite."""
+
+
+class CheckpointError(RunError, ValueError):
+    """A checkpoint that cannot be loaded or does not fit this run's networks."""
+
+
+class RunInterrupted(SacredInterrupt):
+    """SIGTERM or SIGINT: the run saved a checkpoint and stops (Sacred status INTERRUPTED)."""
+
+    STATUS = "INTERRUPTED"
+
+    def __init__(self, message: str, signum: int) -> None:
+        super().__init__(message)
+        self.signum = signum

@@ -1,0 +1,108 @@
+"""A run killed with SIGKILL right after a checkpoint and resumed from it is bit-identical to the
+uninterrupted run: every logged metric (but the wall-clock rates) and every saved tensor.
+
+Per method: an uninterrupted run U and a run K started together; K is killed as soon as its
+first checkpoint exists; R resumes from that checkpoint. K's metrics up to the checkpoint plus R's
+after it must equal U's. JAD3 runs two env worker processes, so the workers' env generators are
+restored too.
+"""
+from __future__ import annotations
+
+import json
+import os
+import time
+
+import pytest
+import torch
+
+from conftest import read_metrics, run_main, sacred_run_dirs, start_main
+
+RATES = {"env_steps_per_s", "updates_per_s"}  # wall-clock numbers, never equal
+CASES = {
+    "qmix": ["--config=qmix", "--env-config=pistonball", "with", "env_args.n_pistons=4", "batch_size=4",
+             "t_max=1600", "test_nepisode=3", "test_interval=300", "log_interval=200", "save_model_interval=500",
+             "epsilon_anneal_time=1000", "target_update_interval=10"],
+    "jad3": ["--config=jad3", "--env-config=pistonball_continuous", "with", "env_args.n_pistons=3", "batch_size=16",
+             "t_max=1600", "test_nepisode=3", "test_interval=300", "log_interval=200", "save_model_interval=500",
+             "batch_size_run=2", "policy_delay=2", "start_steps=100", "compile=False"],
+}
+COMMON = ["use_tqdm=False", "use_tensorboard=False", "seed=3"]
+
+
+def _tensors(d, prefix=""):
+    out = {}
+    for k, v in (d.items() if isinstance(d, dict) else enumerate(d)):
+        key = f"{prefix}.{k}" if prefix else str(k)
+        if isinstance(v, torch.Tensor):
+            out[key] = v
+        elif isinstance(v, (dict, list, tuple)):
+            out.update(_tensors(v, key))
+    return out
+
+
+def _final_checkpoint(run_dir: str) -> dict:
+    models = os.path.join(run_dir, "models")
+    t = max(int(d) for d in os.listdir(models))
+    return torch.load(os.path.join(models, str(t), "checkpoint.pt"), weights_only=True)
+
+
+@pytest.fixture(scope="module", params=list(CASES))
+def killed_and_resumed(request, tmp_path_factory):
+    name, args = request.param, CASES[request.param]
+    root = tmp_path_factory.mktemp(name)
+    u = start_main([*args, *COMMON, f"local_results_path={root / 'u'}"], cwd=str(root))
+    k = start_main([*args, *COMMON, f"local_results_path={root / 'k'}"], cwd=str(root))
+    t0 = time.time()
+    ckpt = None
+    while ckpt is None:
+        assert k.poll() is None, k.communicate()[1][-3000:]
+        assert time.time() - t0 < 300, "no checkpoint within 300 s"
+        for run in sacred_run_dirs(str(root / "k")):
+            models = os.path.join(run, "models")
+            if os.path.isdir(models) and any(os.path.isfile(os.path.join(models, d, "checkpoint.pt"))
+                                             for d in os.listdir(models)):
+                ckpt = (run, min(int(d) for d in os.listdir(models)))
+        time.sleep(0.02)
+    k.kill()  # SIGKILL: no handler runs
+    k.communicate()
+    _, u_err = u.communicate(timeout=600)
+    assert u.returncode == 0, u_err[-3000:]
+    k_run, step = ckpt
+    r = run_main([*args, *COMMON, f"local_results_path={root / 'r'}", f"checkpoint_path={k_run}",
+                  f"load_step={step}"], cwd=str(root))
+    assert r.returncode == 0, r.stderr[-3000:]
+    assert "not bit-exactly" not in r.stderr
+    (u_run,), (r_run,) = sacred_run_dirs(str(root / "u")), sacred_run_dirs(str(root / "r"))
+    return {"u": u_run, "k": k_run, "r": r_run, "step": step}
+
+
+def test_metrics_equal_the_uninterrupted_run(killed_and_resumed):
+    d = killed_and_resumed
+    u, k, r, step = read_metrics(d["u"]), read_metrics(d["k"]), read_metrics(d["r"]), d["step"]
+    compared = 0
+    for key in u:
+        if key in RATES:
+            continue
+        want = list(zip(u[key]["steps"], u[key]["values"]))
+        got = [(s, v) for s, v in zip(k.get(key, {}).get("steps", []), k.get(key, {}).get("values", [])) if s <= step]
+        got += list(zip(r.get(key, {}).get("steps", []), r.get(key, {}).get("values", [])))
+        assert got == want, key  # exactly, not approximately
+        compared += len(want)
+    assert {"test_return_mean", "return_mean"} <= set(u) and compared > 50
+    assert any(s > step for s in r["test_return_mean"]["steps"])  # the resumed run really trained on
+
+
+def test_weights_equal_the_uninterrupted_run(killed_and_resumed):
+    u = _tensors(_final_checkpoint(killed_and_resumed["u"])["learner"])
+    r = _tensors(_final_checkpoint(killed_and_resumed["r"])["learner"])
+    assert u.keys() == r.keys() and len(u) > 10
+    for key in u:
+        assert torch.equal(u[key], r[key]), key
+
+
+def test_checkpoint_holds_buffer_and_generators(killed_and_resumed):
+    d = killed_and_resumed
+    ckpt = torch.load(os.path.join(d["k"], "models", str(d["step"]), "checkpoint.pt"), weights_only=True)
+    assert ckpt["buffer"]["size"] > 0 and ckpt["rng"]["torch"].dtype == torch.uint8
+    assert ckpt["generators"] and all(s is not None for s in ckpt["runner"]["env_rng"])
+    json.dumps(ckpt["runner"]["env_rng"])  # plain data
