@@ -129,7 +129,7 @@ def test_killed_worker_raises_env_worker_error_not_a_hang(worker, when):
 
             runner.vec.step = step
         t0 = time.monotonic()
-        with deadline(20), pytest.raises(EnvWorkerError, match=rf"env worker {worker} died \(exit code -9\)"):
+        with deadline(20), pytest.raises(EnvWorkerError, match=rf"env worker {worker} \(pid \d+\) died \(exit code -9\)"):
             runner.run()
         assert time.monotonic() - t0 < 10
     finally:
@@ -177,7 +177,7 @@ def failing_envs_plugin(tmp_path_factory):
 
 @pytest.mark.parametrize("env, pattern", [
     ("jammed_pistonball", r"^env worker 0 failed: RuntimeError: piston 2 jammed\n.*Traceback.*in step"),
-    ("dying_pistonball", r"^env worker 0 died \(exit code 3\)"),
+    ("dying_pistonball", r"^env worker 0 \(pid \d+\) died \(exit code 3\)"),
 ])
 def test_env_that_raises_or_dies_in_a_worker_gives_env_worker_error(failing_envs_plugin, env, pattern):
     with deadline(DEADLINE_S):
@@ -194,9 +194,10 @@ def test_env_that_raises_or_dies_in_a_worker_gives_env_worker_error(failing_envs
 
 
 def test_env_construction_error_in_a_worker_is_reported():
-    cfg = make_cfg("jad3", "pistonball_continuous", {"env_args.n_pistons": 3, "env_args.continuous": False,
-                                                     "env_args.n_actions": 5})
-    vec = SubprocVecEnv(cfg.to_dict(), 1, cfg.plugins)
+    cfg = make_cfg("jad3", "pistonball_continuous", {"env_args.n_pistons": 3, "env_args.continuous": False})
+    bad = cfg.to_dict()
+    bad["env_args"]["n_actions"] = 5  # past the config check, as a plugin env's own check would be
+    vec = SubprocVecEnv(bad, 1, cfg.plugins)
     try:
         with deadline(DEADLINE_S), pytest.raises(EnvWorkerError, match=r"env worker 0 failed: ValueError: env_args.n_actions"):
             vec.info()
