@@ -16,7 +16,7 @@ setup(
         "torch==2.13.0",
         "setuptools<82",
         "numpy",
-        "pettingzoo[butterfly]>=1.24",
+        "pettingzoo[butterfly,sisl]>=1.24",  # sisl: Box2D and SciPy for multiwalker (wheels)
         "gymnasium>=1.0",
         "gymnasium-robotics>=1.3",
         "mujoco>=3.0",
