@@ -4,7 +4,8 @@ JAD3's clipped double-Q target over the *mixed* values, target-policy smoothing 
 clips, σ_target schedule), delayed actor/target updates, the actor objectives (min over the two
 approximations of Q_a or Q_tot, or approximation 1 only), actor steps that leave critics and
 mixers alone, actor gradients that reach every agent's weights, MADDPG's buffer actions for the
-other agents, bootstrapping through time-limit cuts (learner and runner), Gaussian exploration
+other agents, critic targets taken from the target networks (perturbed so they differ from the
+online ones), bootstrapping through time-limit cuts (learner and runner), Gaussian exploration
 and start_steps, AgentCritic copies / grouped forwards against per-agent references,
 ObsHistory features and the SingleAgentView.
 """
@@ -38,7 +39,8 @@ GROUPS = {"shared": "shared", "individual": "individual", "two_groups": [[0, 2],
 
 def build(alg: str, overrides: dict | None = None, info: EnvInfo = INFO3, seed: int = 0):
     """(cfg, mac, learner) on hand-made env facts; no env is built."""
-    cfg = make_cfg(alg, "pistonball_continuous", {"env_args.n_pistons": info.n_agents, "seed": seed,
+    # n_pistons only has to pass the env's check (>= 2); the learner sees ``info``'s agent count
+    cfg = make_cfg(alg, "pistonball_continuous", {"env_args.n_pistons": max(info.n_agents, 2), "seed": seed,
                                                   **(overrides or {})})
     torch.manual_seed(seed)
     mac = controllers.get(cfg.mac)(info, cfg)
@@ -62,6 +64,17 @@ def snapshot(module) -> list[torch.Tensor]:
 
 def same(module, snap) -> bool:
     return all(torch.equal(p, s) for p, s in zip(module.parameters(), snap))
+
+
+def perturb(*modules, scale: float = 0.3, seed: int = 321) -> None:
+    """Add N(0, scale²) noise to every parameter of ``modules`` (``None`` skipped): a target
+    network then differs from the online one it was copied from, so a learner that bootstraps
+    from the wrong one gives a different target. (The flat-buffer views are updated in place.)"""
+    g = torch.Generator().manual_seed(seed)
+    with torch.no_grad():
+        for m in modules:
+            for p in (m.parameters() if m is not None else ()):
+                p.add_(scale * torch.randn(p.shape, generator=g))
 
 
 class TableCritic(nn.Module):
@@ -113,6 +126,7 @@ def capture_policy_output(mac, monkeypatch):
 def test_jad3_target_is_min_over_the_two_mixed_target_values(mixer):
     B, N = 64, 3
     cfg, mac, learner = build("jad3", {"mixer": mixer, "target_sigma_start": 0.0, "target_sigma_finish": 0.0})
+    perturb(learner.target_mac)  # θ_targ ≠ θ, so an online actor in the target would show
     batch = make_batch(B=B, seed=1)
     g = torch.Generator().manual_seed(2)
     table = 3 * torch.randn(B, 2, N, generator=g)
@@ -145,6 +159,7 @@ def test_jad3_target_is_min_over_the_two_mixed_target_values(mixer):
     torch.testing.assert_close(obs_in, batch.next_obs)
     with torch.no_grad():
         torch.testing.assert_close(act_in, learner.target_mac(batch.next_obs))
+        assert not torch.allclose(act_in, mac(batch.next_obs), atol=1e-3)  # not π(o'; θ)
     # a terminal transition's target is its reward alone
     term = batch.terminated.bool()
     assert term.any() and (~term).any()
@@ -231,7 +246,7 @@ def test_actor_and_targets_step_every_policy_delay_critic_updates(alg, delay):
         assert same(mac, before_actor) != due, f"update {k}: actor {'not ' * due}stepped (delay {delay})"
         for t, b in zip(targets, before_targets):
             assert same(t, b) != due, f"update {k}: target {type(t).__name__} {'not ' * due}updated"
-        assert ("actor_loss" in stats) == (k >= delay)
+        assert ("actor_loss" in stats) == due  # actor stats from actor steps only
     assert learner.n_critic_updates == n
 
 
@@ -328,6 +343,90 @@ def test_facmac_actor_gradient_flows_through_q_tot_with_every_policy_action(monk
     (g,) = torch.autograd.grad(-q_tot.mean(), u)
     torch.testing.assert_close(pi_grad, g)
     assert (g.abs().sum(dim=(0, 2)) > 0).all()  # every agent's action gets a gradient
+
+
+# ================================================================= target networks in the critic targets
+def _facmac_y(learner, batch, actor, critic, mixer) -> torch.Tensor:
+    """eq. 46 with the given networks: r + γ (1 − d) Q_tot(τ', π(τ'), s'), y_a per agent without a mixer."""
+    with torch.no_grad():
+        q = learner.q_agents(critic, batch.next_obs, actor(batch.next_obs))  # (B, 1, N)
+        return learner.bootstrap(batch, learner.mix(mixer, q, batch.next_state)[:, 0])
+
+
+def _jad3_y(learner, batch, actor, critic, mixer) -> torch.Tensor:
+    """eq. 53 with the given networks and ξ = 0: min over the two approximations."""
+    with torch.no_grad():
+        q = learner.q_agents(critic, batch.next_obs, learner.mac.clip(actor(batch.next_obs)))  # (B, 2, N)
+        return learner.bootstrap(batch, learner.mix(mixer, q, batch.next_state).min(dim=1).values)
+
+
+def _spy_mse(module, monkeypatch) -> list[tuple[torch.Tensor, torch.Tensor]]:
+    """Record (prediction, target) of every ``F.mse_loss`` call the learner module makes."""
+    calls = []
+
+    def mse_loss(pred, target):
+        calls.append((pred.detach().clone(), target.detach().clone()))
+        return F.mse_loss(pred, target)
+
+    monkeypatch.setattr(module, "F", type("F", (), {"mse_loss": staticmethod(mse_loss)}))
+    return calls
+
+
+@pytest.mark.parametrize("alg", ["facmac", "iql_continuous", "jad3"])
+def test_critic_target_uses_the_target_actor_critic_and_mixer(alg, monkeypatch):
+    """y of eq. 46 (FACMAC, continuous IQL) and eq. 53 (JAD3) with every target network ≠ its
+    online network: the critic regresses on the target networks' value, not the online ones'."""
+    from decomarl.learners import facmac as facmac_module
+    extra = {"target_sigma_start": 0.0, "target_sigma_finish": 0.0} if alg == "jad3" else {}
+    cfg, mac, learner = build(alg, extra)
+    perturb(learner.target_mac, learner.target_critic, learner.target_mixer)
+    batch = make_batch(B=32, seed=12)
+    y_of = _jad3_y if alg == "jad3" else _facmac_y
+    y_ref = y_of(learner, batch, learner.target_mac, learner.target_critic, learner.target_mixer)
+    live = ~batch.terminated.bool()
+    wrong = {"online actor": y_of(learner, batch, mac, learner.target_critic, learner.target_mixer),
+             "online critic": y_of(learner, batch, learner.target_mac, learner.critic, learner.target_mixer)}
+    if learner.mixer is not None:
+        wrong["online mixer"] = y_of(learner, batch, learner.target_mac, learner.target_critic, learner.mixer)
+    for name, y_wrong in wrong.items():
+        assert not torch.allclose(y_wrong[live], y_ref[live], atol=1e-3), f"the test cannot tell {name} apart"
+    with torch.no_grad():
+        q_ref = learner.mix(learner.mixer, learner.q_agents(learner.critic, batch.obs, batch.actions), batch.state)
+
+    calls = _spy_mse(jad3_module if alg == "jad3" else facmac_module, monkeypatch)
+    stats = learner.train(batch, 0)
+
+    approx = [(q_ref[:, 0], calls[0])] + ([(q_ref[:, 1], calls[1])] if alg == "jad3" else [])
+    for q_k, (pred, target) in approx:  # every approximation regresses on the one y
+        torch.testing.assert_close(target, y_ref)
+        torch.testing.assert_close(pred, q_k)
+    assert stats["critic_loss"] == pytest.approx(sum(F.mse_loss(q_k, y_ref).item() for q_k, _ in approx), rel=1e-5)
+
+
+def test_maddpg_critic_target_uses_the_target_actor_and_critic(monkeypatch):
+    """eq. 44: y = r + γ (1 − d) Q(s', π'(o'); φ_targ) with target actor and critic ≠ online."""
+    cfg, mac, learner = build("maddpg", {"critic_hidden_dim": 32})
+    perturb(learner.target_mac, learner.target_critic)
+    batch = make_batch(B=32, seed=13)
+
+    def y_of(actor, critic):
+        with torch.no_grad():
+            return learner.bootstrap(batch, critic(batch.next_state, actor(batch.next_obs).flatten(-2)).squeeze(-1))
+
+    y_ref = y_of(learner.target_mac, learner.target_critic)
+    live = ~batch.terminated.bool()
+    for name, y_wrong in {"online actor": y_of(mac, learner.target_critic),
+                          "online critic": y_of(learner.target_mac, learner.critic)}.items():
+        assert not torch.allclose(y_wrong[live], y_ref[live], atol=1e-3), f"the test cannot tell {name} apart"
+    with torch.no_grad():
+        q_ref = learner.critic(batch.state, batch.actions.flatten(-2)).squeeze(-1)
+
+    calls = _spy_mse(maddpg_module, monkeypatch)
+    stats = learner.train(batch, 0)
+    (pred, target), = calls
+    torch.testing.assert_close(target, y_ref)
+    torch.testing.assert_close(pred, q_ref)
+    assert stats["critic_loss"] == pytest.approx(F.mse_loss(q_ref, y_ref).item(), rel=1e-5)
 
 
 # ================================================================= MADDPG

@@ -1,5 +1,6 @@
 """Maths on hand-made tensors: mixers, TD targets, schedules, grouping, grouped layers, target
-updates, ε-greedy, and the Q-learner's target on a hand-made EpisodeBatch."""
+updates, ε-greedy, and the Q-learner's target on a hand-made EpisodeBatch (target networks
+perturbed away from the online ones; double-Q and plain max)."""
 from __future__ import annotations
 
 import copy
@@ -367,28 +368,53 @@ def _learner(alg: str, **extra):
     return learner, cfg
 
 
+def perturb(*modules, scale: float = 0.5, seed: int = 123) -> None:
+    """Add N(0, scale²) noise to every parameter of ``modules`` (``None`` skipped), so a target
+    network differs from the online one it was copied from."""
+    g = torch.Generator().manual_seed(seed)
+    with torch.no_grad():
+        for m in modules:
+            for p in (m.parameters() if m is not None else ()):
+                p.add_(scale * torch.randn(p.shape, generator=g))
+
+
+def _next_values(learner, batch: EpisodeBatch, mac, mixer, double_q: bool) -> torch.Tensor:
+    """max_u' (or double-Q: at argmax_u' of the online Q_a) of ``mac``'s Q_a at t+1, mixed by
+    ``mixer``: (B, T) with a mixer, (B, T, N) without."""
+    with torch.no_grad():
+        nxt_avail = batch.avail_actions[:, 1:]
+        q_next = mac.q_sequence(batch)[:, 1:].masked_fill(nxt_avail == 0, float("-inf"))
+        if double_q:
+            q_online = learner.mac.q_sequence(batch)[:, 1:].masked_fill(nxt_avail == 0, float("-inf"))
+            best = q_online.argmax(-1, keepdim=True)
+            assert not (best[0, 0, 0] == 2)  # the unavailable action is never picked
+            next_q = q_next.gather(-1, best).squeeze(-1)  # (B, T, N)
+        else:
+            next_q = q_next.max(-1).values
+        return mixer(next_q, batch.state[:, 1:]).squeeze(-1) if mixer is not None else next_q
+
+
+@pytest.mark.parametrize("double_q", [True, False], ids=["double_q", "max"])
 @pytest.mark.parametrize("alg", ["qmix", "vdn", "iql"])
-def test_q_learner_target_bootstraps_through_truncation(alg, monkeypatch):
-    learner, cfg = _learner(alg)
+def test_q_learner_target_bootstraps_through_truncation(alg, double_q, monkeypatch):
+    learner, cfg = _learner(alg, double_q=double_q)
+    perturb(learner.target_mac, learner.target_mixer)  # φ_targ ≠ φ, so a swap of the two shows
     batch = _batch()
     gamma = 0.9
 
-    # the reference target, computed before the update with the learner's own networks
-    with torch.no_grad():
-        q = learner.mac.q_sequence(batch)
-        q_targ = learner.target_mac.q_sequence(batch)
-        nxt_avail = batch.avail_actions[:, 1:]
-        best = q[:, 1:].masked_fill(nxt_avail == 0, float("-inf")).argmax(-1, keepdim=True)
-        assert not (best[0, 0, 0] == 2)  # the unavailable action is never picked
-        next_q = q_targ[:, 1:].gather(-1, best).squeeze(-1)  # (B, T, N)
-        if learner.mixer is not None:
-            next_v = learner.target_mixer(next_q, batch.state[:, 1:]).squeeze(-1)  # (B, T)
-            r = batch.reward
-        else:
-            next_v = next_q
-            r = batch.reward.unsqueeze(-1)
+    # the reference target, computed before the update with the learner's own target networks
+    next_v = _next_values(learner, batch, learner.target_mac, learner.target_mixer, double_q)
+    r = batch.reward if learner.mixer is not None else batch.reward.unsqueeze(-1)
     term = batch.terminated if learner.mixer is not None else batch.terminated.unsqueeze(-1)
     y_ref = r + gamma * (1 - term) * next_v
+    # what a learner bootstrapping from the wrong networks (or the other max) would give
+    live = (batch.filled * (1 - batch.terminated)).bool()  # steps that bootstrap
+    wrong = {"online mac": _next_values(learner, batch, learner.mac, learner.target_mixer, double_q),
+             "other max": _next_values(learner, batch, learner.target_mac, learner.target_mixer, not double_q)}
+    if learner.mixer is not None and alg == "qmix":
+        wrong["online mixer"] = _next_values(learner, batch, learner.target_mac, learner.mixer, double_q)
+    for name, v in wrong.items():
+        assert not torch.allclose(v[live], next_v[live], atol=1e-3), f"the test cannot tell {name} apart"
 
     seen = {}
     real = q_learner_module.masked_mse

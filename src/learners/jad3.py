@@ -10,7 +10,7 @@ min_j Q_tot_j(τ, π(τ), s) (``joint``); ``actor_min: false`` uses approximatio
 """
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, Mapping
 
 import torch
 import torch.nn.functional as F
@@ -31,17 +31,19 @@ def target_policy_noise(actions: torch.Tensor, sigma: float, clip: float, genera
 class JAD3Learner(ActorCriticLearner):
     n_approx = 2
 
-    def __init__(self, mac: Any, info: EnvInfo, cfg: Any) -> None:
-        if cfg.actor_update not in ("individual", "joint"):
-            raise ValueError(f"actor_update: must be 'individual' or 'joint', got {cfg.actor_update!r}")
-        if cfg.actor_update == "joint" and not cfg.mixer:
+    @classmethod
+    def check_config(cls, cfg: Mapping[str, Any]) -> None:
+        """Settings JAD3 cannot run with (called by the config check, before a run starts)."""
+        if cfg["actor_update"] == "joint" and not cfg["mixer"]:
             raise ValueError("actor_update: 'joint' needs a mixer (set mixer)")
+
+    def __init__(self, mac: Any, info: EnvInfo, cfg: Any) -> None:
+        self.check_config(cfg)
         super().__init__(mac, info, cfg)
         anneal = int(cfg.sigma_anneal_time) or int(cfg.t_max)
         self.target_sigma = LinearSchedule(cfg.target_sigma_start, cfg.target_sigma_finish, anneal)
         self.generator = torch.Generator().manual_seed(int(cfg.seed) + 1)
         self.n_critic_updates = 0
-        self.last_actor: dict[str, float] = {}
 
     def target_noise(self, batch: TransitionBatch, t_env: int) -> torch.Tensor:
         """ξ ~ clip(N(0, σ_target,t), −c, c) for every target action."""
@@ -71,18 +73,22 @@ class JAD3Learner(ActorCriticLearner):
         return (q.min(dim=1).values if self.cfg.actor_min else q[:, 0]), z
 
     def train(self, batch: TransitionBatch, t_env: int) -> dict[str, float]:
+        """A critic step; every ``policy_delay``-th one also an actor step and the target update.
+        The actor stats come with the updates that stepped the actor only (a log window averages
+        each stat over the updates that have it)."""
         critic_loss, q = self.critic_loss(batch, self.target_noise(batch, t_env))  # eq. 53
         critic_norm = self.critic_step(critic_loss)
         self.n_critic_updates += 1
+        stats = {"critic_loss": critic_loss.item(), "q_taken_mean": q.mean().item(), "critic_grad_norm": critic_norm,
+                 "target_sigma": self.target_sigma(t_env)}
 
         if self.n_critic_updates % self.cfg.policy_delay == 0:  # delayed actor and target updates
             actor_loss, z = self.policy_loss(batch)  # eq. 54
-            self.last_actor = {"actor_loss": actor_loss.item(), "actor_grad_norm": self.actor_step(actor_loss),
-                               "actor_saturated": saturated_fraction(z)}
+            stats.update(actor_loss=actor_loss.item(), actor_grad_norm=self.actor_step(actor_loss),
+                         actor_saturated=saturated_fraction(z))
             self.update_targets()
         self.n_updates += 1
-        return {"critic_loss": critic_loss.item(), "q_taken_mean": q.mean().item(), "critic_grad_norm": critic_norm,
-                "target_sigma": self.target_sigma(t_env), **self.last_actor}
+        return stats
 
     def state_dict(self) -> dict:
         return {**super().state_dict(), "n_critic_updates": self.n_critic_updates}

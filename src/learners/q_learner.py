@@ -4,11 +4,14 @@
 
 With ``double_q`` the max is taken at argmax_u' of the online Q_a and evaluated by the target.
 Without a mixer (IQL) every agent's Q_a regresses on the shared-reward target on its own.
+``standardise_rewards`` divides r by its running standard deviation (a scale, which keeps the
+optimal policy); ``standardise_rewards_shift`` also subtracts its running mean, which moves an
+episode's return in proportion to its length and so can change which policy is optimal.
 """
 from __future__ import annotations
 
 import copy
-from typing import Any
+from typing import Any, Mapping
 
 import torch
 
@@ -24,6 +27,12 @@ class QLearner:
     action_type = "discrete"
     buffer = "episode"
 
+    @classmethod
+    def check_config(cls, cfg: Mapping[str, Any]) -> None:
+        """Settings the Q-learner cannot honour (called by the config check, before a run starts)."""
+        if cfg.get("standardise_rewards_shift") and not cfg.get("standardise_rewards"):
+            raise ValueError("standardise_rewards_shift: True needs standardise_rewards: True")
+
     def __init__(self, mac: Any, info: EnvInfo, cfg: Any) -> None:
         self.mac, self.cfg = mac, cfg
         self.mixer = mixers.get(cfg.mixer)(info.n_agents, info.state_shape, **dict(cfg.mixer_args or {})) if cfg.mixer else None
@@ -33,6 +42,7 @@ class QLearner:
         self.optimiser = adam(self.params, cfg.lr)
         self.update_targets = TargetUpdater(cfg.target_update_mode, cfg.target_update_interval, cfg.target_tau)
         self.reward_stats = RunningMeanStd() if cfg.standardise_rewards else None
+        self.reward_shift = bool(cfg.standardise_rewards and cfg.standardise_rewards_shift)
         self.n_updates = 0
 
     def _pairs(self) -> list:
@@ -43,7 +53,7 @@ class QLearner:
         reward, mask = batch.reward, batch.filled
         if self.reward_stats is not None:
             self.reward_stats.update(reward[mask.bool()])
-            reward = (reward - self.reward_stats.mean.float()) / self.reward_stats.var.float().sqrt().clamp(min=1e-6)
+            reward = self.reward_stats.standardise(reward, shift=self.reward_shift)  # r / σ_r (or (r − μ_r) / σ_r)
 
         q = self.mac.q_sequence(batch)  # (B, T+1, N, A)
         chosen_q = q[:, :-1].gather(-1, batch.actions.unsqueeze(-1)).squeeze(-1)  # Q_a(τ_a, u_a): (B, T, N)

@@ -79,7 +79,7 @@ class Logger:
 
 
 def mean_stats(stats: list[dict[str, float]]) -> dict[str, float]:
-    """Average a list of per-update stat dicts key by key."""
-    if not stats:
-        return {}
-    return {k: float(np.mean([s[k] for s in stats if k in s])) for k in stats[0]}
+    """Average a list of per-update stat dicts key by key, each key over the dicts that have it
+    (JAD3's actor stats come from its actor steps only); keys in first-seen order."""
+    keys = dict.fromkeys(k for s in stats for k in s)
+    return {k: float(np.mean([s[k] for s in stats if k in s])) for k in keys}

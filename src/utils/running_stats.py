@@ -21,6 +21,14 @@ class RunningMeanStd:
         self.var = (self.var * self.count + b_var * n + delta.pow(2) * self.count * n / total) / total
         self.count = total
 
+    def standardise(self, x: torch.Tensor, shift: bool = False) -> torch.Tensor:
+        """x / σ, or (x − μ) / σ with ``shift``, in ``x``'s dtype and device. Dividing every reward
+        by one σ > 0 scales every return alike and keeps the optimal policy; subtracting μ adds −μ
+        per step, so it moves the returns of episodes of different lengths by different amounts."""
+        if shift:
+            x = x - self.mean.to(x)
+        return x / self.var.to(x).sqrt().clamp(min=1e-6)
+
     def state_dict(self) -> dict:
         return {"mean": self.mean, "var": self.var, "count": float(self.count)}
 
