@@ -67,11 +67,8 @@ def test_preact_penalty_alone_pulls_z_towards_zero():
 
 def test_negative_preact_reg_is_a_config_error():
     from decomarl.config_loader import ConfigError, build_config
-    from decomarl.validate import validate
-
-    cfg = build_config("jad3", "pistonball_continuous", {"actor_preact_reg": -1.0})
-    with pytest.raises(ConfigError, match="actor_preact_reg"):
-        validate(cfg, "jad3")
+    with pytest.raises(ConfigError, match=r"^actor_preact_reg: must be in \[0, inf\)"):
+        build_config("jad3", "pistonball_continuous", {"actor_preact_reg": -1.0})
 
 
 def test_an_actor_without_preactivation_is_a_clear_error(monkeypatch):

@@ -266,3 +266,21 @@ def test_render():
     assert frame.ndim == 3 and frame.shape[2] == 3 and frame.dtype == np.uint8
     assert frame.std() > 0
     env.close()
+
+
+def test_rng_state_round_trip_gives_the_same_next_episode():
+    """A checkpoint's env generator state (plain data) brings back the next reset's start noise."""
+    import json
+
+    from decomarl.envs.mamujoco import MaMuJoCoEnv
+    env = MaMuJoCoEnv("ManySegmentSwimmer", "2x2", 0)
+    try:
+        env.reset(seed=3)
+        saved = json.loads(json.dumps(env.rng_state()))
+        want = env.reset()[1]
+        other = env.reset()[1]
+        env.set_rng_state(saved)
+        got = env.reset()[1]
+        assert np.array_equal(got, want) and not np.array_equal(other, want)
+    finally:
+        env.close()

@@ -16,15 +16,19 @@ of the reward sees the raw values).
 """
 from __future__ import annotations
 
+import contextlib
+import io
 import os
+import sys
 import tempfile
+from types import ModuleType
 from typing import Any, Mapping, Sequence
 
 import gymnasium
 import numpy as np
 
 from ..registry import envs
-from .base import EnvInfo, MultiAgentEnv, check_env_args
+from .base import EnvInfo, MultiAgentEnv, check_env_args, generator_state, set_generator_state
 
 # Scenarios whose base env the library makes with gymnasium.make(f"{scenario}-v5")
 _GYM_SCENARIOS = ("Ant", "HalfCheetah", "Hopper", "HumanoidStandup", "Humanoid", "Reacher", "Swimmer",
@@ -32,6 +36,33 @@ _GYM_SCENARIOS = ("Ant", "HalfCheetah", "Hopper", "HumanoidStandup", "Humanoid",
 # ManySegment scenario -> (gymnasium base env, asset generator module name)
 _MANY_SEGMENT = {"ManySegmentSwimmer": ("Swimmer-v5", "many_segment_swimmer"),
                  "ManySegmentAnt": ("Ant-v5", "many_segment_ant")}
+
+
+def import_robotics() -> ModuleType:
+    """``gymnasium_robotics``, imported without the notice it prints to stderr on import (a
+    ``farama_notifications`` message about the Adroit envs' rewards, not about MaMuJoCo), which
+    would otherwise come before every MaMuJoCo error message and in every env worker. The
+    notice is a ``print``, not a ``warnings.warn``, so a warnings filter cannot drop it: stderr
+    is captured during the import and written back without that one message."""
+    if "gymnasium_robotics" in sys.modules:
+        return sys.modules["gymnasium_robotics"]
+    captured = io.StringIO()
+    try:
+        with contextlib.redirect_stderr(captured):
+            import gymnasium_robotics
+    finally:
+        text = captured.getvalue()
+        try:
+            from farama_notifications import notifications
+
+            robotics = sys.modules.get("gymnasium_robotics")
+            notice = notifications.get("gymnasium_robotics", {}).get(getattr(robotics, "__version__", None))
+        except Exception:  # no notifications package: the library printed none
+            notice = None
+        if notice:
+            text = text.replace(f"{notice}\n", "", 1)
+        sys.stderr.write(text)
+    return gymnasium_robotics
 
 
 def _n_segments(agent_conf: str | None) -> int:
@@ -51,6 +82,7 @@ def make_base_env(scenario: str, agent_conf: str | None, max_episode_steps: int,
     if scenario in _MANY_SEGMENT:
         import importlib
 
+        import_robotics()
         base_id, module = _MANY_SEGMENT[scenario]
         gen = importlib.import_module(f"gymnasium_robotics.envs.multiagent_mujoco.{module}")
         n_segs = _n_segments(agent_conf)
@@ -64,6 +96,8 @@ def make_base_env(scenario: str, agent_conf: str | None, max_episode_steps: int,
             os.remove(path)  # the model is compiled in memory; MuJoCo no longer needs the file
     if scenario == "CoupledHalfCheetah":
         from gymnasium.wrappers import TimeLimit
+
+        import_robotics()
         from gymnasium_robotics.envs.multiagent_mujoco.coupled_half_cheetah import CoupledHalfCheetahEnv
 
         return TimeLimit(CoupledHalfCheetahEnv(render_mode), max_episode_steps=max_episode_steps)
@@ -118,7 +152,7 @@ class MaMuJoCoEnv(MultiAgentEnv):
                  global_categories: Sequence[str] | None = None, add_root_obs: bool = False,
                  max_episode_steps: int = 1000, **unknown: Any) -> None:
         check_env_args("mamujoco", unknown, self.ARGS)
-        from gymnasium_robotics import mamujoco_v1
+        mamujoco_v1 = import_robotics().mamujoco_v1
 
         if int(max_episode_steps) < 1:
             raise ValueError(f"env_args.max_episode_steps: must be >= 1, got {max_episode_steps}")
@@ -249,6 +283,13 @@ class MaMuJoCoEnv(MultiAgentEnv):
             self._gl_checked = True
         frame = self._base.render()
         return np.asarray(frame, dtype=np.uint8)
+
+    def rng_state(self) -> dict:
+        """The base MuJoCo env's generator (its reset noise); ``np_random`` reaches it through the wrappers."""
+        return generator_state(self._base.unwrapped.np_random)
+
+    def set_rng_state(self, state: dict) -> None:
+        set_generator_state(self._base.unwrapped.np_random, state)
 
     def close(self) -> None:
         if self._base is not None:
