@@ -22,6 +22,7 @@ docs/config.md from these comments (a test checks they are current).
 """
 from __future__ import annotations
 
+import json
 import math
 import os
 import re
@@ -56,7 +57,9 @@ class Range:
 
     def __str__(self) -> str:
         def num(v: float) -> str:
-            return "inf" if v == math.inf else "-inf" if v == -math.inf else f"{v:g}"
+            if math.isinf(v):
+                return "inf" if v > 0 else "-inf"
+            return str(int(v)) if float(v).is_integer() else f"{v:g}"
         return f"{'(' if self.lo_open else '['}{num(self.lo)}, {num(self.hi)}{')' if self.hi_open else ']'}"
 
 
@@ -247,9 +250,16 @@ def markdown_table(fs: FileSpecs, values: Mapping[str, Any]) -> str:
         v = values
         for part in key.split("."):
             v = v.get(part) if isinstance(v, Mapping) else None
-        default = "" if spec.type == "dict" else f"`{v!r}`" if not isinstance(v, str) else f"`{v}`"
+        default = "" if spec.type == "dict" else f"`{_yaml_value(v)}`"
         rows.append(f"| `{key}` | {default} | {spec.describe()} | {spec.doc.replace('|', '/')} |")
     return "\n".join(rows)
+
+
+def _yaml_value(v: Any) -> str:
+    """A default as YAML writes it: true, null, '' and flow lists."""
+    if isinstance(v, str):
+        return v if v else "''"
+    return json.dumps(v)
 
 
 def _tables() -> dict[str, str]:

@@ -112,6 +112,8 @@ class Experiment:
     def restore(self, path: str, ckpt: dict[str, Any]) -> None:
         """Buffer, runner (env generators), loop state and every generator, for an exact resume."""
         missing = [k for k in ("runner", "loop", "rng", "generators", "buffer") if k not in ckpt]
+        if any(s is None for s in ckpt.get("runner", {}).get("env_rng", [])):
+            missing.append("env generator state (the env defines no rng_state())")
         if "runner" in ckpt:
             self.runner.load_state_dict(ckpt["runner"])
         if "loop" in ckpt:
