@@ -12,6 +12,24 @@ def td_target(reward: torch.Tensor, terminated: torch.Tensor, next_value: torch.
     return reward + gamma * (1.0 - terminated) * next_value
 
 
+def td_lambda_target(reward: torch.Tensor, terminated: torch.Tensor, filled: torch.Tensor,
+                     next_value: torch.Tensor, gamma: float, td_lambda: float) -> torch.Tensor:
+    """TD(λ) returns of whole episodes, computed backwards over time (dim 1):
+
+        G_t = r_t + γ (1 − terminated_t) [(1 − λ) V_{t+1} + λ G_{t+1}],
+
+    with ``next_value[:, t] = V_{t+1}`` (B, T[, ...]) and G_{t+1} replaced by V_{t+1} after the
+    episode's last filled step, so a time-limit cut bootstraps fully and padding never leaks in.
+    λ = 0 is the one-step ``td_target``; λ = 1 the discounted return bootstrapped at the cut."""
+    shape = (*reward.shape, *(1,) * (next_value.dim() - reward.dim()))
+    r, term, filled = reward.view(shape), terminated.view(shape), filled.view(shape)
+    out, T = torch.empty_like(next_value), reward.shape[1]
+    for t in reversed(range(T)):  # G_{t+1} where step t+1 is real, else V_{t+1}
+        g_next = next_value[:, t] if t + 1 == T else torch.where(filled[:, t + 1] > 0, out[:, t + 1], next_value[:, t])
+        out[:, t] = r[:, t] + gamma * (1.0 - term[:, t]) * ((1.0 - td_lambda) * next_value[:, t] + td_lambda * g_next)
+    return out
+
+
 def masked_mse(pred: torch.Tensor, target: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
     """Mean squared error over the entries where ``mask`` is 1."""
     err = (pred - target) * mask
