@@ -172,7 +172,7 @@ def test_optimiser_state_for_another_network_is_refused():
     _, _, a = build("jad3")
     a.train(make_batch(seed=1), 0)
     sd = _per_tensor_state(a.state_dict()["critic_optimiser"], a.critic_weights)
-    _, _, other = build("jad3", {"mixer": None, "actor_update": "individual"})
+    _, _, other = build("jad3", {"mixer": "", "actor_update": "individual"})
     with pytest.raises(ValueError, match="parameter tensors"):
         other.critic_weights.optimiser_state(sd)
 

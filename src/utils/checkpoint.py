@@ -136,7 +136,9 @@ def read_checkpoint(path: str) -> dict[str, Any]:
         if isinstance(e, pickle.UnpicklingError) and blocked:
             raise Unreadable(f"{path}: refused: it holds objects other than tensors and plain data "
                              f"({blocked[0][:160]})") from None
-        raise Unreadable(f"{path}: not a checkpoint or truncated ({type(e).__name__}: {lines[-1][:160]})") from None
+        boilerplate = ("Weights only load failed", "Check the documentation", "Please file an issue")
+        cause = next((ln for ln in lines if not ln.startswith(boilerplate)), lines[0])
+        raise Unreadable(f"{path}: not a checkpoint or truncated ({type(e).__name__}: {cause[:160]})") from None
     if not isinstance(ckpt, dict) or "learner" not in ckpt or "t_env" not in ckpt:
         raise Unreadable(f"{path}: not a DecoMARL checkpoint (no 'learner' and 't_env' entries)")
     return ckpt
