@@ -225,3 +225,39 @@ def test_mamujoco_config_error_is_one_line_on_stderr(tmp_path):
     lines = proc.stderr.splitlines()
     assert len(lines) == 1, proc.stderr
     assert lines[0].startswith("decomarl: error: env_args.agent_conf"), lines[0]
+
+
+def test_parallel_runner_test_mode_is_greedy_and_counts_nothing():
+    """``run(test_mode=True)`` on the training envs: π(o) without noise, no transitions, no steps counted."""
+    import torch
+    from decomarl.registry import controllers, runners
+
+    cfg = make_cfg("jad3", "pistonball_continuous", {"env_args.n_pistons": 3, "test_nepisode": 1, "sigma_start": 5.0})
+    runner = runners.get(cfg.runner)(cfg)
+    mac = controllers.get(cfg.mac)(runner.info, cfg)
+    runner.setup(mac)
+    seen = []
+    real = mac.select_actions
+    mac.select_actions = lambda obs, avail, t, test_mode: seen.append(test_mode) or real(obs, avail, t, test_mode)
+    try:
+        chunk, returns = runner.run(test_mode=True)
+        assert chunk is None and len(returns) == 1 and runner.t_env == 0 and runner.episodes == 0
+        assert seen and all(seen)
+        g = mac.generator.get_state()
+        runner.run(test_mode=True)
+        assert torch.equal(g, mac.generator.get_state())  # no exploration noise drawn
+        chunk, _ = runner.run(test_mode=False)
+        assert chunk.n_samples == runner.t_env > 0 and not all(seen[-chunk.n_samples:])
+    finally:
+        runner.close()
+
+
+def test_single_agent_view_groups_are_checked_against_one_agent():
+    """TD3 sees one agent: per-agent groups of the multi-agent env do not apply to it."""
+    from decomarl.config_loader import ConfigError, build_config
+    from decomarl.validate import validate
+
+    validate(build_config("td3", "pistonball_continuous", {"env_args.n_pistons": 4, "actor_groups": [[0]]}), "td3")
+    with pytest.raises(ConfigError, match=r"^actor_groups: "):
+        validate(build_config("td3", "pistonball_continuous", {"env_args.n_pistons": 4,
+                                                               "actor_groups": [[0, 1], [2, 3]]}), "td3")
