@@ -27,6 +27,7 @@ from .errors import CheckpointError, NonFiniteError, RunInterrupted
 from .registry import buffers, controllers, learners, runners
 from .utils.checkpoint import (check_fits, check_meta, generators, global_rng_state, load_checkpoint,
                                run_meta, save_checkpoint, set_global_rng_state)
+from .utils.allocator import keep_freed_memory
 from .utils.logging import Logger, mean_stats
 
 
@@ -60,6 +61,8 @@ class Experiment:
         self.cfg, self.logger, self.run_dir = cfg, logger, run_dir
         self.console: logging.Logger = logger.console
         torch.set_num_threads(int(cfg.torch_threads))
+        if cfg.keep_freed_memory:
+            keep_freed_memory()
         set_seed(int(cfg.seed))
         self.runner = runners.get(cfg.runner)(cfg)
         self.info = self.runner.info

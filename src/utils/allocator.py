@@ -1,0 +1,31 @@
+"""Keep freed memory mapped (glibc ``mallopt``), so that an update's temporaries reuse pages.
+
+A QMIX update on 15-piston Pistonball allocates and frees tens of MB of temporaries; with glibc's
+defaults large blocks are mmap'ed and returned to the kernel on free, and every update then
+faults its pages in again (~41,000 minor page faults per update, seconds of system time per
+40 updates). Raising the mmap and trim thresholds keeps those pages: ~100 faults per update
+(``bench/allocator.py``). Applied by the run to its own process (``keep_freed_memory``); a no-op
+where the C library is not glibc.
+"""
+from __future__ import annotations
+
+import ctypes
+import ctypes.util
+
+M_TRIM_THRESHOLD, M_TOP_PAD, M_MMAP_THRESHOLD = -1, -2, -3  # glibc's mallopt parameters
+THRESHOLD = 1 << 30  # blocks below 1 GiB come from the heap, and up to 1 GiB of freed heap is kept
+TOP_PAD = 64 << 20
+
+
+def keep_freed_memory() -> bool:
+    """Raise glibc's mmap and trim thresholds for this process; True if glibc took them."""
+    name = ctypes.util.find_library("c")
+    try:
+        libc = ctypes.CDLL(name) if name else None
+        mallopt = libc.mallopt if libc is not None else None
+    except (OSError, AttributeError):
+        return False
+    if mallopt is None:
+        return False
+    return all(mallopt(p, v) == 1 for p, v in ((M_MMAP_THRESHOLD, THRESHOLD), (M_TRIM_THRESHOLD, THRESHOLD),
+                                                 (M_TOP_PAD, TOP_PAD)))
