@@ -199,6 +199,8 @@ class Experiment:
             loop.new_data += runner.t_env - t_before
             # default: one mini-batch per new sample (episode or transition), the thesis's rule
             loop.pending_updates = int(cfg.updates_per_round) or data.n_samples
+            if runner.t_env < cfg.learning_starts:
+                loop.pending_updates = 0
             self.finish_round()
             bar.update(min(runner.t_env, int(cfg.t_max)) - bar.n)
         bar.close()

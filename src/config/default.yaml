@@ -32,6 +32,7 @@ evaluate: false          # bool | with checkpoint_path: only run the test episod
 gamma: 0.99              # float [0, 1] | discount factor
 batch_size: 20           # int [1, inf) | episodes (recurrent) or transitions (feed-forward) per update
 buffer_size: 1000        # int [1, inf) | episodes or transitions kept (at least batch_size)
+learning_starts: 0       # int [0, inf) | no learner updates before this many env steps (beside start_steps' random actions)
 updates_per_round: 0     # int [0, inf) | learner updates after each collection round; 0: one per new episode/transition
 lr: 0.001                # float (0, inf) | learning rate
 grad_norm_clip: 0.5      # float (0, inf) | max gradient norm
