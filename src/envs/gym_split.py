@@ -266,9 +266,6 @@ class GymSplitEnv(MultiAgentEnv):
             raise RuntimeError("gym_split: call reset() first")
         return self._state.copy()
 
-    def get_avail_actions(self) -> np.ndarray:
-        return np.ones((self.n_agents, self.n_actions), dtype=np.float32)
-
     def get_env_info(self) -> EnvInfo:
         return self._info
 

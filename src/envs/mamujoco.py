@@ -257,9 +257,6 @@ class MaMuJoCoEnv(MultiAgentEnv):
             self._state = np.asarray(self._ma.state(), dtype=np.float32)
         return self._state.copy()
 
-    def get_avail_actions(self) -> np.ndarray:
-        return np.ones((self.n_agents, self.n_actions), dtype=np.float32)
-
     def get_env_info(self) -> EnvInfo:
         return self._info
 
