@@ -60,6 +60,33 @@ def train_in_process(cfg) -> tuple[dict, Any]:
     return result, logger
 
 
+PISTONBALL_TEST_SEEDS = range(1_000_000, 1_000_025)  # default.yaml's test_seed, test_nepisode 25
+
+
+def fixed_policy_return(policy, n_pistons: int, rollouts: int = 1, seed: int = 0) -> float:
+    """Mean return of ``policy(rng) -> actions`` on discrete Pistonball's test seeds (-0.25 per step)."""
+    import numpy as np
+    from decomarl.envs.pistonball import PistonballEnv
+
+    env = PistonballEnv(n_pistons=n_pistons, time_penalty=-0.25, max_cycles=125)
+    rng, returns = np.random.default_rng(seed), []
+    for s in PISTONBALL_TEST_SEEDS:
+        for _ in range(rollouts):
+            env.reset(seed=s)
+            total, done = 0.0, False
+            while not done:
+                r, term, trunc, _ = env.step(policy(rng))
+                total, done = total + r, term or trunc
+            returns.append(total)
+    env.close()
+    return float(np.mean(returns))
+
+
+def random_pistonball_return(n_pistons: int, rollouts: int = 2, seed: int = 0) -> float:
+    """Mean return of uniformly random actions (the random baseline of the learning tests)."""
+    return fixed_policy_return(lambda rng: rng.integers(0, 2, n_pistons), n_pistons, rollouts, seed)
+
+
 def _env(env: Mapping[str, str] | None) -> dict[str, str]:
     full_env = dict(os.environ)
     full_env.update(env or {})

@@ -15,7 +15,7 @@ import torch.nn as nn
 
 from decomarl.learners.flat_params import FlatParameters
 
-from test_continuous_maths import INFO3, build, make_batch
+from test_continuous_maths import build, make_batch
 
 METHODS = {"jad3": ("jad3", {}), "jad3_joint": ("jad3", {"actor_update": "joint"}), "facmac": ("facmac", {}),
            "iql_continuous": ("iql_continuous", {}), "maddpg": ("maddpg", {})}

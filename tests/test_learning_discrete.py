@@ -22,7 +22,7 @@ import pytest
 
 from decomarl.envs.pistonball import PistonballEnv
 
-from conftest import make_cfg, train_in_process
+from conftest import make_cfg, random_pistonball_return, train_in_process
 
 N_PISTONS = 5
 TEST_SEEDS = range(1_000_000, 1_000_025)
@@ -43,20 +43,8 @@ PER_METHOD = {
 
 def random_return(n_pistons: int = N_PISTONS, rollouts: int = 4, seed: int = 0) -> float:
     """Mean return of uniformly random actions over the test seeds (deterministic given ``seed``)."""
-    env = PistonballEnv(n_pistons=n_pistons, time_penalty=-0.25, max_cycles=125)
-    rng = np.random.default_rng(seed)
-    returns = []
-    for s in TEST_SEEDS:
-        for _ in range(rollouts):
-            env.reset(seed=s)
-            total, done = 0.0, False
-            while not done:
-                r, term, trunc, _ = env.step(rng.integers(0, 2, n_pistons))
-                total += r
-                done = term or trunc
-            returns.append(total)
-    env.close()
-    return float(np.mean(returns))
+    return random_pistonball_return(n_pistons, rollouts, seed)
+
 
 
 @pytest.fixture(scope="module")

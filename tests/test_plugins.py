@@ -10,7 +10,6 @@ import torch
 import yaml
 
 from decomarl.registry import Registry, RegistryError, learners, load_components, mixers
-from decomarl.config_loader import CONFIG_DIR
 
 from conftest import assert_completed, run_main, sacred_run_dirs
 

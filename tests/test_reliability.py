@@ -15,7 +15,7 @@ import torch
 
 from decomarl.utils.checkpoint import FILE, load_checkpoint, non_finite_tensors, remove_stale_tmp, save_checkpoint
 
-from conftest import make_cfg, read_run, run_main, sacred_run_dirs, start_main, train_in_process
+from conftest import make_cfg, read_run, run_main, sacred_run_dirs, start_main
 
 SMALL_QMIX = ["--config=qmix", "--env-config=pistonball", "with", "env_args.n_pistons=3", "batch_size=2",
               "test_nepisode=2", "use_tqdm=False", "use_tensorboard=False"]

@@ -6,7 +6,7 @@ last K observation-action pairs when ``obs_history`` is used).
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import torch
@@ -85,3 +85,22 @@ class TransitionBuffer:
         idx = torch.randint(0, self.size, (batch_size,), generator=self.generator)
         return TransitionBatch(self.obs[idx], self.state[idx], self.actions[idx], self.reward[idx],
                                self.terminated[idx], self.next_obs[idx], self.next_state[idx])
+
+
+@buffers.register("transition_discrete")
+class DiscreteTransitionBuffer(TransitionBuffer):
+    """``TransitionBuffer`` for discrete actions: one action index per agent, ``actions (B, N)``
+    long, so that a large action space (DQN's joint actions) costs one integer per transition."""
+
+    def __init__(self, info: EnvInfo, capacity: int, seed: int = 0, obs_dim: int | None = None) -> None:
+        super().__init__(replace(info, n_actions=1), capacity, seed=seed, obs_dim=obs_dim)
+        self.actions = torch.zeros(capacity, info.n_agents, dtype=torch.long)
+
+    def insert(self, chunk: TransitionChunk) -> None:
+        n = chunk.n_samples
+        idx = (self.index + torch.arange(n)) % self.capacity
+        for name in self.FIELDS:
+            dest = getattr(self, name)
+            dest[idx] = torch.as_tensor(getattr(chunk, name)).to(dest.dtype).reshape(n, *dest.shape[1:])
+        self.index = (self.index + n) % self.capacity
+        self.size = min(self.size + n, self.capacity)

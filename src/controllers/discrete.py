@@ -25,7 +25,11 @@ class DiscreteController(nn.Module):
         self.obs_last_action, self.obs_agent_id = cfg.obs_last_action, cfg.obs_agent_id
         input_dim = info.obs_shape + self.n_actions * self.obs_last_action + self.n_agents * self.obs_agent_id
         groups = AgentGroups(cfg.agent_groups, info.n_agents, "agent_groups")
-        self.agent = agents.get(cfg.agent)(input_dim, self.n_actions, groups, hidden_dim=cfg.hidden_dim)
+        agent_cls = agents.get(cfg.agent)
+        if hasattr(agent_cls, "from_config"):  # an agent with its own keys (the transformer)
+            self.agent = agent_cls.from_config(input_dim, self.n_actions, groups, info, cfg)
+        else:
+            self.agent = agent_cls(input_dim, self.n_actions, groups, hidden_dim=cfg.hidden_dim)
         self.epsilon = LinearSchedule(cfg.epsilon_start, cfg.epsilon_finish, cfg.epsilon_anneal_time)
         self.generator = torch.Generator().manual_seed(int(cfg.seed))
         self.hidden: torch.Tensor | None = None
@@ -60,8 +64,9 @@ class DiscreteController(nn.Module):
     def exploration(self, t_env: int) -> dict[str, float]:
         return {"epsilon": self.epsilon(t_env)}
 
-    def q_sequence(self, batch: EpisodeBatch) -> torch.Tensor:
-        """Q-values for every step 0..T of whole episodes: ``(B, T+1, N, A)``."""
+    def q_sequence(self, batch: EpisodeBatch, hidden: bool = False) -> torch.Tensor | tuple[torch.Tensor, torch.Tensor]:
+        """Q-values for every step 0..T of whole episodes: ``(B, T+1, N, A)``; with ``hidden`` also
+        the agents' hidden states after each step, ``(B, T+1, N, H)`` (agents that offer them)."""
         B = batch.obs.shape[0]
         prev = None
         if self.obs_last_action:
@@ -69,4 +74,6 @@ class DiscreteController(nn.Module):
         inputs = self.build_inputs(batch.obs, prev)
         if self.obs_last_action:  # no previous action at t = 0
             inputs[:, 0, :, batch.obs.shape[-1]:batch.obs.shape[-1] + self.n_actions] = 0
+        if hidden:
+            return self.agent.forward_sequence(inputs, self.agent.init_hidden(B), return_hidden=True)
         return self.agent.forward_sequence(inputs, self.agent.init_hidden(B))

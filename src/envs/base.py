@@ -20,6 +20,9 @@ class EnvInfo:
     n_actions: int  # discrete: choices per agent; continuous: action dims per agent
     action_low: tuple[float, ...] = ()  # continuous only: per-dimension bounds (same for every agent)
     action_high: tuple[float, ...] = ()
+    # entity layout for entity-based networks (TransfQMIX, thesis §5.4, eqs. 48, 51); 0: not declared
+    obs_entity_dim: int = 0  # features per observed entity: obs_shape = k_obs · obs_entity_dim
+    state_entity_dim: int = 0  # features per state entity: state_shape = k_state · state_entity_dim
 
     @property
     def discrete(self) -> bool:

@@ -102,10 +102,14 @@ class PistonballEnv(MultiAgentEnv):
         return self._state.copy()
 
     def get_env_info(self) -> EnvInfo:
+        # entities (thesis §7.1.5): each piston observes itself, one entity of its 4 flags; the
+        # state has one entity per piston, its 'ball over me' flag (sizes independent of n_pistons)
+        entities = {"obs_entity_dim": OBS_FLAGS, "state_entity_dim": 1}
         if self.continuous:
             return EnvInfo(self.n_agents, OBS_FLAGS, self.n_agents, self.max_cycles, "continuous", 1,
-                           (-1.0,), (1.0,))
-        return EnvInfo(self.n_agents, OBS_FLAGS, self.n_agents, self.max_cycles, "discrete", self.n_actions)
+                           (-1.0,), (1.0,), **entities)
+        return EnvInfo(self.n_agents, OBS_FLAGS, self.n_agents, self.max_cycles, "discrete", self.n_actions,
+                       **entities)
 
     def render(self) -> np.ndarray:
         u = self._raw

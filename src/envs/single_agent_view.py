@@ -6,11 +6,36 @@ Reward, episodes and test seeds are the wrapped env's.
 """
 from __future__ import annotations
 
-from typing import Sequence
+from typing import Any, Sequence
 
 import numpy as np
 
 from .base import EnvInfo, MultiAgentEnv
+
+#: the largest joint index an int64 holds (with a margin): more joint actions cannot be indexed
+MAX_JOINT_ACTIONS = 2 ** 62
+
+
+def joint_size(n_actions: int, n_agents: int) -> int:
+    """n_actions ** n_agents, the number of discrete joint actions (a Python int: never overflows)."""
+    return int(n_actions) ** int(n_agents)
+
+
+def _radix(n_actions: int, n_agents: int) -> np.ndarray:
+    return int(n_actions) ** np.arange(int(n_agents) - 1, -1, -1, dtype=np.int64)
+
+
+def joint_index(actions: Sequence | np.ndarray, n_actions: int) -> np.ndarray:
+    """Per-agent actions ``(..., N)`` -> joint indices ``(...)`` in base ``n_actions``, agent 0 the
+    most significant digit (with 2 actions: the actions read as a binary number, as in the thesis)."""
+    a = np.asarray(actions, dtype=np.int64)
+    return (a * _radix(n_actions, a.shape[-1])).sum(-1)
+
+
+def split_joint(index: int | Sequence | np.ndarray, n_actions: int, n_agents: int) -> np.ndarray:
+    """Joint indices ``(...)`` -> per-agent actions ``(..., N)``: the inverse of ``joint_index``."""
+    idx = np.asarray(index, dtype=np.int64)[..., None]
+    return (idx // _radix(n_actions, n_agents)) % int(n_actions)
 
 
 class SingleAgentView(MultiAgentEnv):
@@ -19,7 +44,11 @@ class SingleAgentView(MultiAgentEnv):
         self.inner = env.get_env_info()
         i = self.inner
         if i.discrete:
-            self._radix = i.n_actions ** np.arange(i.n_agents - 1, -1, -1)
+            n_joint = joint_size(i.n_actions, i.n_agents)
+            if n_joint > MAX_JOINT_ACTIONS:
+                raise ValueError(f"single_agent_view: {i.n_actions}^{i.n_agents} = {n_joint:.3e} joint actions "
+                                 f"do not fit a 64-bit index")
+            self._radix = _radix(i.n_actions, i.n_agents)
             self.info = EnvInfo(1, i.state_shape, i.state_shape, i.episode_limit, "discrete", i.n_actions ** i.n_agents)
         else:
             self.info = EnvInfo(1, i.state_shape, i.state_shape, i.episode_limit, "continuous",
@@ -30,7 +59,7 @@ class SingleAgentView(MultiAgentEnv):
         """The single agent's action -> per-agent actions for the wrapped env."""
         i, a = self.inner, np.asarray(actions)
         if i.discrete:
-            return (int(a.reshape(-1)[0]) // self._radix) % i.n_actions
+            return split_joint(int(a.reshape(-1)[0]), i.n_actions, i.n_agents)
         return a.reshape(i.n_agents, i.n_actions)
 
     def reset(self, seed: int | None = None) -> tuple[np.ndarray, np.ndarray]:
@@ -54,6 +83,13 @@ class SingleAgentView(MultiAgentEnv):
 
     def render(self) -> np.ndarray:
         return self.env.render()
+
+    def rng_state(self) -> Any:
+        """The wrapped env's generator state (the view draws nothing itself), for exact resumes."""
+        return self.env.rng_state()
+
+    def set_rng_state(self, state: Any) -> None:
+        self.env.set_rng_state(state)
 
     def close(self) -> None:
         self.env.close()

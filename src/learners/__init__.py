@@ -1,2 +1,3 @@
 """Learners; importing this package registers them."""
-from . import facmac, iql_continuous, jad3, maddpg, q_learner, td3  # noqa: F401
+from . import dqn, facmac, iql_continuous, jad3, maddpg, q_learner, td3  # noqa: F401
+from . import maddpg_discrete  # noqa: F401

@@ -3,6 +3,10 @@
     L(φ) = E_D[(y_tot − Q_tot(τ, u, s; φ))²],   y_tot = r + γ (1 − terminated) max_u' Q_tot(τ', u', s'; φ_targ)
 
 With ``double_q`` the max is taken at argmax_u' of the online Q_a and evaluated by the target.
+``td_lambda`` > 0 replaces the one-step y by TD(λ) returns over whole episodes (``td_lambda_target``,
+TransfQMIX §5.4), bootstrapped from the same target values; 0 keeps the one-step target exactly.
+A mixer with ``takes_agent_hidden`` (the transformer mixer) also gets the agents' hidden states,
+detached as in the TransfQMIX code; a ``recurrent`` mixer's target runs from s_0, as the online one.
 Without a mixer (IQL) every agent's Q_a regresses on the shared-reward target on its own.
 ``standardise_rewards`` divides r by its running standard deviation (a scale, which keeps the
 optimal policy); ``standardise_rewards_shift`` also subtracts its running mean, which moves an
@@ -19,7 +23,7 @@ from ..components.episode_buffer import EpisodeBatch
 from ..envs.base import EnvInfo
 from ..registry import learners, mixers
 from ..utils.running_stats import RunningMeanStd
-from .targets import TargetUpdater, adam, grad_step, masked_mse, td_target
+from .targets import TargetUpdater, adam, grad_step, masked_mse, td_lambda_target, td_target
 
 
 @learners.register("q_learner")
@@ -35,7 +39,9 @@ class QLearner:
 
     def __init__(self, mac: Any, info: EnvInfo, cfg: Any) -> None:
         self.mac, self.cfg = mac, cfg
-        self.mixer = mixers.get(cfg.mixer)(info.n_agents, info.state_shape, **dict(cfg.mixer_args or {})) if cfg.mixer else None
+        self.mixer = _build_mixer(info, cfg) if cfg.mixer else None
+        self.mixer_hidden = bool(getattr(self.mixer, "takes_agent_hidden", False))
+        self.td_lambda = float(cfg.get("td_lambda", 0.0) or 0.0)
         self.target_mac = copy.deepcopy(mac)
         self.target_mixer = copy.deepcopy(self.mixer)
         self.params = list(mac.parameters()) + (list(self.mixer.parameters()) if self.mixer else [])
@@ -55,11 +61,12 @@ class QLearner:
             self.reward_stats.update(reward[mask.bool()])
             reward = self.reward_stats.standardise(reward, shift=self.reward_shift)  # r / σ_r (or (r − μ_r) / σ_r)
 
-        q = self.mac.q_sequence(batch)  # (B, T+1, N, A)
+        q, hid = self._q(self.mac, batch)  # (B, T+1, N, A)
         chosen_q = q[:, :-1].gather(-1, batch.actions.unsqueeze(-1)).squeeze(-1)  # Q_a(τ_a, u_a): (B, T, N)
         with torch.no_grad():
             next_avail = batch.avail_actions[:, 1:]
-            q_next_target = self.target_mac.q_sequence(batch)[:, 1:].masked_fill(next_avail == 0, float("-inf"))
+            q_target, target_hid = self._q(self.target_mac, batch)
+            q_next_target = q_target[:, 1:].masked_fill(next_avail == 0, float("-inf"))
             if self.cfg.double_q:
                 best = q[:, 1:].detach().masked_fill(next_avail == 0, float("-inf")).argmax(-1, keepdim=True)
                 next_q = q_next_target.gather(-1, best).squeeze(-1)
@@ -67,13 +74,14 @@ class QLearner:
                 next_q = q_next_target.max(-1).values  # max_u' Q_a(τ', u'; φ_targ): (B, T, N)
 
         if self.mixer is not None:
-            q_taken = self.mixer(chosen_q, batch.state[:, :-1]).squeeze(-1)  # Q_tot: (B, T)
+            extra = (hid[:, :-1].detach(),) if self.mixer_hidden else ()
+            q_taken = self.mixer(chosen_q, batch.state[:, :-1], *extra).squeeze(-1)  # Q_tot: (B, T)
             with torch.no_grad():
-                next_q = self.target_mixer(next_q, batch.state[:, 1:]).squeeze(-1)
-            y = td_target(reward, batch.terminated, next_q, self.cfg.gamma)  # eq. 43
+                next_q = self._target_mix(next_q, batch.state, target_hid)
+            y = self._y(reward, batch.terminated, batch.filled, next_q)  # eq. 43
         else:  # IQL: each agent on its own, shared reward
             q_taken = chosen_q
-            y = td_target(reward.unsqueeze(-1), batch.terminated.unsqueeze(-1), next_q, self.cfg.gamma)
+            y = self._y(reward.unsqueeze(-1), batch.terminated.unsqueeze(-1), batch.filled.unsqueeze(-1), next_q)
             mask = mask.unsqueeze(-1).expand_as(q_taken)
 
         loss = masked_mse(q_taken, y, mask)
@@ -83,6 +91,27 @@ class QLearner:
         n = mask.sum().clamp(min=1)
         return {"loss": loss.item(), "grad_norm": grad_norm,
                 "q_taken_mean": float((q_taken.detach() * mask).sum() / n), "target_mean": float((y * mask).sum() / n)}
+
+    def _q(self, mac: Any, batch: EpisodeBatch) -> tuple[torch.Tensor, torch.Tensor | None]:
+        """Q-values ``(B, T+1, N, A)`` and, for a mixer that reads them, the agents' hidden states."""
+        if self.mixer_hidden:
+            return mac.q_sequence(batch, hidden=True)
+        return mac.q_sequence(batch), None
+
+    def _target_mix(self, next_q: torch.Tensor, state: torch.Tensor, hid: torch.Tensor | None) -> torch.Tensor:
+        """Target Q_tot of steps 1..T: ``(B, T)``."""
+        if getattr(self.target_mixer, "recurrent", False):  # its recurrent tokens start at s_0, as online
+            q_full = torch.cat([next_q[:, :1], next_q], dim=1)  # step 0's Q fills a slot; its Q_tot is dropped
+            return self.target_mixer(q_full, state, hid).squeeze(-1)[:, 1:]
+        extra = (hid[:, 1:],) if self.mixer_hidden else ()
+        return self.target_mixer(next_q, state[:, 1:], *extra).squeeze(-1)
+
+    def _y(self, reward: torch.Tensor, terminated: torch.Tensor, filled: torch.Tensor,
+           next_q: torch.Tensor) -> torch.Tensor:
+        """One-step targets (eq. 43) or, with td_lambda > 0, TD(λ) returns of whole episodes."""
+        if self.td_lambda > 0:
+            return td_lambda_target(reward, terminated, filled, next_q, self.cfg.gamma, self.td_lambda)
+        return td_target(reward, terminated, next_q, self.cfg.gamma)
 
     def state_dict(self) -> dict:
         d = {"mac": self.mac.state_dict(), "target_mac": self.target_mac.state_dict(),
@@ -103,3 +132,12 @@ class QLearner:
             self.target_mixer.load_state_dict(d["target_mixer"])
         if self.reward_stats is not None:
             self.reward_stats.load_state_dict(d["reward_stats"])
+
+
+def _build_mixer(info: EnvInfo, cfg: Any) -> Any:
+    """The configured mixer: ``from_config(info, cfg)`` where it has one (the transformer mixer),
+    else ``(n_agents, state_shape, **mixer_args)``."""
+    cls = mixers.get(cfg.mixer)
+    if hasattr(cls, "from_config"):
+        return cls.from_config(info, cfg)
+    return cls(info.n_agents, info.state_shape, **dict(cfg.mixer_args or {}))

@@ -18,6 +18,7 @@ epsilon_start: 1.0       # float [0, 1] | ε at step 0
 epsilon_finish: 0.05     # float [0, 1] | ε after the decay
 epsilon_anneal_time: 30000   # int [0, inf) | env steps of the linear ε decay
 double_q: true           # bool | target max at the online network's argmax
+td_lambda: 0.0           # float [0, 1] | TD(λ) targets over whole episodes; 0: one-step targets
 standardise_rewards: false   # bool | divide rewards by their running standard deviation
 standardise_rewards_shift: false  # bool | with standardise_rewards: also subtract the running mean (can change the optimal policy of an env that ends early with a time penalty)
 target_update_mode: hard # {hard, soft} | hard: copy every target_update_interval updates; soft: polyak target_tau per update

@@ -1,0 +1,28 @@
+# DQN on the joint action, the thesis's single-agent baseline (§7.1.6; SPEC §3, §8): one agent
+# sees the global state and picks one of n_actions ** n_agents joint actions (2^15 = 32,768 at
+# 15 pistons) with an MLP of 2 × 256 units; double-Q; running reward and return standardisation
+# (scales only, see src/learners/dqn.py); soft τ 0.005 per update; batch 256 random transitions
+# from a 100k buffer, one update per new transition; clip 500; Adam ε 1e-4; ε 1 -> 0.05 over 50k.
+# The thesis's runs used 10 pistons: `with env_args.n_pistons=10`.
+learner: dqn             # str | learner (registry `learners`)
+mac: dqn
+runner: parallel
+batch_size_run: 1
+single_agent_view: true
+agent: mlp_q             # str | Q network (registry `agents`)
+hidden_dim: 256          # int [1, inf) | units of each of the Q network's two hidden layers
+obs_history: 0           # int [0, 0] | previous (observation, action) pairs in the input: DQN sees the state only
+epsilon_start: 1.0       # float [0, 1] | ε at step 0
+epsilon_finish: 0.05     # float [0, 1] | ε after the decay
+epsilon_anneal_time: 50000   # int [0, inf) | env steps of the linear ε decay
+double_q: true           # bool | target max at the online network's argmax
+standardise_rewards: true    # bool | divide rewards by their running standard deviation (no mean shift)
+standardise_returns: true    # bool | learn Q / σ_G, σ_G the running root mean square of the TD targets (no mean shift)
+target_update_mode: soft # {hard, soft} | hard: copy every target_update_interval updates; soft: polyak target_tau per update
+target_update_interval: 200  # int [1, inf) | updates between hard target copies
+target_tau: 0.005        # float (0, 1] | Polyak step per update (soft mode)
+optimizer_epsilon: 0.0001    # float (0, inf) | Adam's ε
+lr: 0.001
+batch_size: 256
+buffer_size: 100000
+grad_norm_clip: 500.0

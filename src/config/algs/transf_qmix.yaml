@@ -1,0 +1,18 @@
+# TransfQMIX (thesis §5.4, §7.1.5): QMIX's learner with a transformer agent and a transformer
+# mixer over entities the env declares (EnvInfo.obs_entity_dim / state_entity_dim); the same
+# transformer sizes for both (4 heads, 2 blocks, embedding 32, feed-forward ×4), TD(λ = 0.6),
+# double-Q, lr 5e-4, grad-norm clip 500, 3,000-episode buffer, ε over 50k steps.
+extends: qmix
+agent: transformer
+mixer: transformer
+mixer_args: null
+transf_embed: 32         # int [1, inf) | token size of the transformer agent and mixer (a multiple of transf_heads)
+transf_heads: 4          # int [1, inf) | attention heads
+transf_blocks: 2         # int [1, inf) | transformer blocks
+transf_ff_mult: 4        # int [1, inf) | feed-forward width = transf_ff_mult × transf_embed
+transf_mixer_recurrent: true  # bool | the mixer's weight tokens carry over time steps (thesis); false: learned constant tokens, all steps in one batch
+td_lambda: 0.6
+lr: 0.0005
+grad_norm_clip: 500.0
+buffer_size: 3000
+epsilon_anneal_time: 50000

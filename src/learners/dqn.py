@@ -1,0 +1,155 @@
+"""DQN on the joint action (the thesis's single-agent baseline, §7.1.6) with double-Q and running
+reward and return standardisation, both by a scale only.
+
+One agent sees the global state s and picks u among all n_actions ** n_agents joint actions.
+On a mini-batch of random transitions (s, u, r, terminated, s'):
+
+    r̃  = r / σ_r                                        (standardise_rewards)
+    u* = argmax_u' Q(s', u'; φ)                           (double_q; else argmax of the target net)
+    y  = r̃ + γ (1 − terminated) σ_G · Q(s', u*; φ_targ)  (a time-limit cut still bootstraps)
+    ỹ  = y / σ_G                                          (standardise_returns)
+    L(φ) = mean (Q(s, u; φ) − ỹ)²
+
+σ_r is the running std of the rewards, σ_G the running root mean square of the targets y
+(estimates of the return from (s, u), in units of r̃): with ``standardise_returns`` the network learns Q / σ_G,
+and σ_G · Q(s', ·; φ_targ) turns the target network's output back into return units before the
+bootstrap. Neither subtracts a mean: dividing every reward by one σ_r > 0 scales every return
+alike, and so does dividing every Q value by one σ_G > 0, so argmax_u Q(s, u) and the optimal
+policy stay the same. Subtracting the mean reward would add −μ_r per step, which with a
+per-step time penalty moves long and short episodes' returns apart and can flip the greedy
+choice (tests/test_dqn.py shows one such case). EPyMARL's return standardisation also shifts
+by μ_G; a shift of every Q value alike keeps the argmax, but it is left out here too.
+"""
+from __future__ import annotations
+
+import copy
+from typing import Any, Mapping
+
+import torch
+
+from ..components.transition_buffer import TransitionBatch
+from ..controllers.dqn import check_joint_fits
+from ..envs.base import EnvInfo
+from ..envs.single_agent_view import joint_size
+from ..registry import envs, learners
+from ..utils.running_stats import RunningMeanStd
+from .targets import TargetUpdater, grad_step, td_target
+
+
+def _inner_env_info(cfg: Mapping[str, Any]) -> EnvInfo | None:
+    """The wrapped env's EnvInfo (agents and per-agent actions), or None if it cannot be built
+    (the config check reports that on its own, right after)."""
+    try:
+        env = envs.get(cfg["env"]).from_args(dict(cfg.get("env_args") or {}))
+    except Exception:  # noqa: BLE001 - reported by validate's own env check
+        return None
+    try:
+        return env.get_env_info()
+    finally:
+        env.close()
+
+
+def _fits(n_joint: int, input_dim: int, cfg: Mapping[str, Any]) -> bool:
+    try:
+        check_joint_fits(n_joint, input_dim, cfg)
+    except ValueError:
+        return False
+    return True
+
+
+@learners.register("dqn")
+class DQNLearner:
+    action_type = "discrete"
+    buffer = "transition_discrete"
+
+    @classmethod
+    def check_config(cls, cfg: Mapping[str, Any]) -> None:
+        """DQN needs the single-agent view, and its joint-action network must fit in memory."""
+        if not cfg.get("single_agent_view"):
+            raise ValueError("single_agent_view: DQN acts on the joint action and needs single_agent_view: True")
+        info = _inner_env_info(cfg)
+        if info is not None and info.discrete:
+            n, N = info.n_actions, info.n_agents
+            try:
+                check_joint_fits(joint_size(n, N), info.state_shape, cfg,
+                                 what=f"{N} agents with {n} actions each make {n}^{N} = ")
+            except ValueError as e:
+                fits = next((k for k in range(N - 1, 0, -1) if _fits(joint_size(n, k), info.state_shape, cfg)), 0)
+                raise ValueError(f"{e} (at most {fits} agents fit)") from None
+
+    def __init__(self, mac: Any, info: EnvInfo, cfg: Any) -> None:
+        if info.n_agents != 1:
+            raise ValueError(f"single_agent_view: DQN needs one agent, the env has {info.n_agents} "
+                             f"(set single_agent_view=True)")
+        self.mac, self.cfg, self.gamma = mac, cfg, float(cfg.gamma)
+        self.target_agent = copy.deepcopy(mac.agent)
+        self.params = list(mac.agent.parameters())
+        self.optimiser = torch.optim.Adam(self.params, lr=cfg.lr, eps=cfg.optimizer_epsilon, foreach=True)
+        self.update_targets = TargetUpdater(cfg.target_update_mode, cfg.target_update_interval, cfg.target_tau)
+        self.reward_stats = RunningMeanStd() if cfg.standardise_rewards else None
+        self.return_stats = RunningMeanStd() if cfg.standardise_returns else None
+        self.n_updates = 0
+
+    def return_scale(self) -> torch.Tensor:
+        """σ_G = sqrt(E[y²]), the running root mean square of the targets (a scale about 0, so no
+        shift): Q(s, u; φ) · σ_G estimates the return (in units of r̃); 1 without standardise_returns.
+        Not the standard deviation: y's mean grows with σ_G (y ∝ σ_G Q) and the std's drift term fed
+        σ_G back into itself (10 pistons, thesis settings: σ_G to inf in 12k updates). KNOWN ISSUE:
+        with E[y²] σ_G still grows (×2 per 1k updates there), as Q(s', u*) at the argmax over 1024
+        joint actions stays above 1 / γ; the bootstrap's σ_G rescaling amplifies overestimation."""
+        if self.return_stats is None:
+            return torch.ones(())
+        st = self.return_stats
+        return (st.var + st.mean.pow(2)).float().sqrt().clamp(min=1e-6)
+
+    def targets(self, batch: TransitionBatch) -> torch.Tensor:
+        """ỹ for every transition of the batch (updates the running statistics)."""
+        s_next, reward = batch.next_obs[:, 0], batch.reward
+        if self.reward_stats is not None:
+            self.reward_stats.update(reward)
+            reward = self.reward_stats.standardise(reward)  # r̃ = r / σ_r (no shift)
+        with torch.no_grad():
+            q_next_target = self.target_agent(s_next)  # Q(s', ·; φ_targ): (B, A)
+            if self.cfg.double_q:
+                best = self.mac.agent(s_next).argmax(-1, keepdim=True)  # u* = argmax_u' Q(s', u'; φ)
+            else:
+                best = q_next_target.argmax(-1, keepdim=True)
+            # σ_G · Q(s', u*; φ_targ), with σ_G from before this batch: the network's units so far
+            next_q = q_next_target.gather(-1, best).squeeze(-1) * self.return_scale()
+            y = td_target(reward, batch.terminated, next_q, self.gamma)  # r̃ + γ (1 − terminated) ...
+            if self.return_stats is not None:
+                self.return_stats.update(y)
+                y = y / self.return_scale()  # ỹ = y / σ_G (no shift)
+        return y
+
+    def train(self, batch: TransitionBatch, t_env: int) -> dict[str, float]:
+        y = self.targets(batch)  # ỹ = (r̃ + γ (1 − terminated) σ_G Q(s', u*; φ_targ)) / σ_G
+        q_taken = self.mac.agent(batch.obs[:, 0]).gather(-1, batch.actions[:, :1]).squeeze(-1)  # Q(s, u; φ)
+        loss = (q_taken - y).pow(2).mean()  # L(φ) = mean (Q(s, u; φ) − ỹ)²
+        grad_norm = grad_step(self.optimiser, self.params, loss, self.cfg.grad_norm_clip)
+        self.n_updates += 1
+        self.update_targets(self.n_updates, [(self.target_agent, self.mac.agent)])
+        stats = {"loss": loss.item(), "grad_norm": grad_norm, "q_taken_mean": float(q_taken.detach().mean()),
+                 "target_mean": float(y.mean())}
+        if self.reward_stats is not None:
+            stats["reward_std"] = float(self.reward_stats.var.sqrt())
+        if self.return_stats is not None:
+            stats["return_std"] = float(self.return_scale())
+        return stats
+
+    def state_dict(self) -> dict:
+        d = {"mac": self.mac.state_dict(), "target_agent": self.target_agent.state_dict(),
+             "optimiser": self.optimiser.state_dict(), "n_updates": self.n_updates}
+        for name in ("reward_stats", "return_stats"):
+            if getattr(self, name) is not None:
+                d[name] = getattr(self, name).state_dict()
+        return d
+
+    def load_state_dict(self, d: dict) -> None:
+        self.mac.load_state_dict(d["mac"])
+        self.target_agent.load_state_dict(d["target_agent"])
+        self.optimiser.load_state_dict(d["optimiser"])
+        self.n_updates = d["n_updates"]
+        for name in ("reward_stats", "return_stats"):
+            if getattr(self, name) is not None:
+                getattr(self, name).load_state_dict(d[name])

@@ -1,0 +1,146 @@
+"""TransfQMIX's transformer agent (thesis §5.4): self-attention over the observed entities and
+one recurrent hidden token.
+
+Tokens of agent a at step t: ``[h_{t-1}, e_1, …, e_k, (ā_{t-1})]`` where ``e_i = ent_i · Emb^O``
+(eq. 48; one embedding shared by all entities) and, with ``obs_last_action``, ``ā_{t-1}`` is the
+last action's one-hot through its own embedding: one extra token. The refined hidden token
+``ĥ`` gives the Q-values (one linear layer) and is the next step's ``h_t``. No token's size
+depends on the number of agents or entities, so the same weights run on any number of them.
+All agents share the network and run as one batch of ``B·N`` token sequences.
+"""
+from __future__ import annotations
+
+from typing import Any
+
+import torch
+import torch.nn as nn
+import torch.nn.functional as F
+
+from ...envs.base import EnvInfo
+from ...errors import RunError
+from ...registry import agents
+from ..grouping import AgentGroups
+
+
+class TransformerConfigError(RunError, ValueError):
+    """A setting or env the transformer agent/mixer cannot work with: one line (a ``RunError``, so
+    ``main.py`` prints it without a traceback)."""
+
+
+class _Block(nn.Module):
+    """x ← LN(x + MHA(x)); x ← LN(x + W_2 relu(W_1 x)) (post-norm, as the TransfQMIX code)."""
+
+    def __init__(self, embed: int, heads: int, ff_mult: int) -> None:
+        super().__init__()
+        self.heads = heads
+        self.qkv = nn.Linear(embed, 3 * embed)
+        self.out = nn.Linear(embed, embed)
+        self.norm1, self.norm2 = nn.LayerNorm(embed), nn.LayerNorm(embed)
+        self.ff1, self.ff2 = nn.Linear(embed, ff_mult * embed), nn.Linear(ff_mult * embed, embed)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        M, L, E = x.shape
+        q, k, v = self.qkv(x).view(M, L, 3, self.heads, E // self.heads).permute(2, 0, 3, 1, 4)
+        att = F.scaled_dot_product_attention(q, k, v)  # softmax(q kᵀ / √d) v per head: (M, H, L, d)
+        x = self.norm1(x + self.out(att.transpose(1, 2).reshape(M, L, E)))
+        return self.norm2(x + self.ff2(F.relu(self.ff1(x))))
+
+
+class TokenTransformer(nn.Module):
+    """``blocks`` post-norm encoder blocks: multi-head self-attention, add & norm, ReLU MLP of
+    width ``ff_mult · embed``, add & norm (no dropout, no positional encoding: tokens are a set)."""
+
+    def __init__(self, embed: int, heads: int, blocks: int, ff_mult: int) -> None:
+        super().__init__()
+        if embed % heads:
+            raise TransformerConfigError(f"transf_embed: must be a multiple of transf_heads ({heads}), got {embed}")
+        self.layers = nn.ModuleList(_Block(embed, heads, ff_mult) for _ in range(blocks))
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        """``(M, L, E)`` -> ``(M, L, E)``."""
+        for layer in self.layers:
+            x = layer(x)
+        return x
+
+
+def transformer_sizes(cfg: Any) -> dict[str, int]:
+    """The ``transf_*`` config keys as constructor arguments (the agent and the mixer share them)."""
+    return {"embed": int(cfg.transf_embed), "heads": int(cfg.transf_heads), "blocks": int(cfg.transf_blocks),
+            "ff_mult": int(cfg.transf_ff_mult)}
+
+
+@agents.register("transformer")
+class TransformerAgent(nn.Module):
+    """Q-values of every agent at once; inputs ``(..., n_agents, k·z [+ n_actions])``: the flat
+    observation of ``k`` entities of ``z`` features, then the last action's one-hot if used."""
+
+    def __init__(self, entity_dim: int, n_actions: int, n_agents: int, last_action: bool = True,
+                 embed: int = 32, heads: int = 4, blocks: int = 2, ff_mult: int = 4) -> None:
+        super().__init__()
+        self.entity_dim, self.n_actions, self.hidden_dim = entity_dim, n_actions, embed
+        self.n_agents = n_agents  # only for init_hidden: not in the state dict
+        self.last_action = last_action
+        self.embed_entity = nn.Linear(entity_dim, embed)  # Emb^O (eq. 48)
+        self.embed_action = nn.Linear(n_actions, embed) if last_action else None
+        self.transformer = TokenTransformer(embed, heads, blocks, ff_mult)
+        self.q_head = nn.Linear(embed, n_actions)
+
+    @classmethod
+    def from_config(cls, input_dim: int, n_actions: int, groups: AgentGroups, info: EnvInfo,
+                    cfg: Any) -> "TransformerAgent":
+        """Build from the run config; one-line errors for what this agent cannot honour."""
+        if info.obs_entity_dim <= 0:
+            raise TransformerConfigError("agent: transformer needs an env that declares its observation entities "
+                             "(EnvInfo.obs_entity_dim); this env declares none")
+        if info.obs_shape % info.obs_entity_dim:
+            raise TransformerConfigError(f"EnvInfo.obs_entity_dim: {info.obs_entity_dim} does not divide obs_shape {info.obs_shape}")
+        if groups.n_groups != 1:
+            raise TransformerConfigError("agent_groups: the transformer agent is one network shared by all agents; use 'shared'")
+        if cfg.obs_agent_id:
+            raise TransformerConfigError("obs_agent_id: the transformer agent takes no agent id (its size would depend on "
+                             "n_agents); set it to false")
+        assert input_dim == info.obs_shape + n_actions * bool(cfg.obs_last_action), input_dim
+        return cls(info.obs_entity_dim, n_actions, info.n_agents, bool(cfg.obs_last_action), **transformer_sizes(cfg))
+
+    def init_hidden(self, batch_size: int) -> torch.Tensor:
+        return self.q_head.weight.new_zeros(batch_size, self.n_agents, self.hidden_dim)  # h_0 = 0
+
+    def _embed(self, inputs: torch.Tensor) -> torch.Tensor:
+        """``(..., in)`` -> entity (and last-action) tokens ``(..., L, E)``."""
+        n_obs = inputs.shape[-1] - self.n_actions * self.last_action
+        entities = inputs[..., :n_obs].unflatten(-1, (-1, self.entity_dim))  # O^a_t: (..., k, z), eq. 48
+        tokens = self.embed_entity(entities)
+        if self.embed_action is not None:
+            tokens = torch.cat([tokens, self.embed_action(inputs[..., n_obs:]).unsqueeze(-2)], dim=-2)
+        return tokens
+
+    def _step(self, tokens: torch.Tensor, hidden: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """``tokens (M, L, E)``, ``hidden (M, E)`` -> ``q (M, A)``, ``ĥ (M, E)``."""
+        out = self.transformer(torch.cat([hidden.unsqueeze(1), tokens], dim=1))
+        h = out[:, 0]
+        return self.q_head(h), h
+
+    def forward(self, inputs: torch.Tensor, hidden: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """One step: ``inputs (B, N, in)``, ``hidden (B, N, E)`` -> ``q (B, N, A)``, new hidden."""
+        lead = inputs.shape[:-1]
+        tokens = self._embed(inputs).flatten(0, -3)
+        q, h = self._step(tokens, hidden.reshape(-1, self.hidden_dim))
+        return q.view(*lead, -1), h.view(*lead, -1)
+
+    def forward_sequence(self, inputs: torch.Tensor, hidden: torch.Tensor,
+                         return_hidden: bool = False) -> torch.Tensor | tuple[torch.Tensor, torch.Tensor]:
+        """Whole episodes from their start: ``inputs (B, T, N, in)`` -> ``q (B, T, N, A)`` (and, with
+        ``return_hidden``, the hidden tokens ``h_t`` after each step, ``(B, T, N, E)``)."""
+        B, T, N, _ = inputs.shape
+        tokens = self._embed(inputs)  # all steps' embeddings at once; only the transformer loops
+        tokens = tokens.transpose(1, 2).reshape(B * N, T, *tokens.shape[-2:])
+        h, qs, hs = hidden.reshape(B * N, self.hidden_dim), [], []
+        for step_tokens in tokens.unbind(1):  # unbind: one backward for all steps (indexing: one per step)
+            q, h = self._step(step_tokens, h)
+            qs.append(q)
+            hs.append(h)
+        q = torch.stack(qs, 1).view(B, N, T, -1).transpose(1, 2)
+        if not return_hidden:
+            return q
+        return q, torch.stack(hs, 1).view(B, N, T, -1).transpose(1, 2)
+

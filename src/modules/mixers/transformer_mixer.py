@@ -1,0 +1,81 @@
+"""TransfQMIX's transformer mixer (thesis §5.4): the mixing weights are read from tokens.
+
+Tokens at step t: ``X_t = [h_t^1, …, h_t^N, w^{b1}_{t-1}, w^{W2}_{t-1}, w^{b2}_{t-1}, e_1, …, e_k]``:
+the agents' hidden tokens (projected), three weight tokens and the state entities
+``e_i = ent_i · Emb^S`` (eq. 51). After the transformer, with linear read-outs:
+
+    W1[a] = |lin(ĥ^a)| (1 × E per agent),  b1 = lin(ŵ^{b1}),  W2 = |lin(ŵ^{W2})|,  b2 = lin(ŵ^{b2})
+    Q_tot = elu(Q_A W1 + b1) W2 + b2   (eq. 52 with QMIX's ELU, eq. 42; |·| keeps ∂Q_tot/∂Q_a ≥ 0)
+
+With ``recurrent`` the refined weight tokens ŵ are the next step's w (w_0 = 0 plus a learned
+token-type vector, so the three differ); otherwise every step reads the learned vectors alone
+and all steps run as one batch. No parameter depends on N or k. Without agent hidden states
+(``agent_hidden=None``) each agent token is one learned vector: W1 then weighs all agents alike.
+"""
+from __future__ import annotations
+
+from typing import Any
+
+import torch
+import torch.nn as nn
+import torch.nn.functional as F
+
+from ...envs.base import EnvInfo
+from ...registry import mixers
+from ..agents.transformer_agent import TokenTransformer, TransformerConfigError, transformer_sizes
+
+
+@mixers.register("transformer")
+class TransformerMixer(nn.Module):
+    """``forward(agent_qs (B, T, N), states (B, T, S), agent_hidden (B, T, N, H) | None) -> (B, T, 1)``."""
+
+    takes_agent_hidden = True  # the Q-learner passes the agents' hidden tokens
+
+    def __init__(self, state_entity_dim: int, agent_hidden_dim: int, embed: int = 32, heads: int = 4,
+                 blocks: int = 2, ff_mult: int = 4, recurrent: bool = True) -> None:
+        super().__init__()
+        self.entity_dim, self.embed, self.recurrent = state_entity_dim, embed, recurrent
+        self.embed_state = nn.Linear(state_entity_dim, embed)  # Emb^S (eq. 51)
+        self.embed_hidden = nn.Linear(agent_hidden_dim, embed)
+        self.agent_token = nn.Parameter(torch.zeros(embed))  # stands for h^a when none is given
+        self.weight_tokens = nn.Parameter(0.1 * torch.randn(3, embed))  # b1, W2, b2 token types
+        self.transformer = TokenTransformer(embed, heads, blocks, ff_mult)
+        self.w1, self.b1 = nn.Linear(embed, embed), nn.Linear(embed, embed)
+        self.w2, self.b2 = nn.Linear(embed, embed), nn.Linear(embed, 1)
+
+    @classmethod
+    def from_config(cls, info: EnvInfo, cfg: Any) -> "TransformerMixer":
+        if info.state_entity_dim <= 0:
+            raise TransformerConfigError("mixer: transformer needs an env that declares its state entities "
+                             "(EnvInfo.state_entity_dim); this env declares none")
+        if info.state_shape % info.state_entity_dim:
+            raise TransformerConfigError(f"EnvInfo.state_entity_dim: {info.state_entity_dim} does not divide state_shape "
+                             f"{info.state_shape}")
+        return cls(info.state_entity_dim, int(cfg.transf_embed), recurrent=bool(cfg.transf_mixer_recurrent),
+                   **transformer_sizes(cfg))
+
+    def _mix(self, qs: torch.Tensor, out: torch.Tensor, n: int) -> torch.Tensor:
+        """``qs (M, N)`` and refined tokens ``out (M, L, E)`` -> ``Q_tot (M, 1)`` (eq. 52)."""
+        w1 = self.w1(out[:, :n]).abs()  # (M, N, E)
+        b1, w2, b2 = self.b1(out[:, n]), self.w2(out[:, n + 1]).abs(), self.b2(out[:, n + 2])
+        hidden = F.elu(torch.bmm(qs.unsqueeze(1), w1).squeeze(1) + b1)  # (M, E)
+        return (hidden * w2).sum(-1, keepdim=True) + b2
+
+    def forward(self, agent_qs: torch.Tensor, states: torch.Tensor,
+                agent_hidden: torch.Tensor | None = None) -> torch.Tensor:
+        B, T, N = agent_qs.shape
+        ents = self.embed_state(states.unflatten(-1, (-1, self.entity_dim)))  # (B, T, k, E)
+        if agent_hidden is None:
+            agents_tok = self.agent_token.expand(B, T, N, self.embed)
+        else:
+            agents_tok = self.embed_hidden(agent_hidden)  # (B, T, N, E)
+        if not self.recurrent:  # every step at once
+            w = self.weight_tokens.expand(B, T, 3, self.embed)
+            x = torch.cat([agents_tok, w, ents], dim=2).flatten(0, 1)
+            return self._mix(agent_qs.reshape(B * T, N), self.transformer(x), N).view(B, T, 1)
+        w, outs = agent_qs.new_zeros(B, 3, self.embed), []  # w_0 = 0
+        for a_t, e_t, q_t in zip(agents_tok.unbind(1), ents.unbind(1), agent_qs.unbind(1)):
+            out = self.transformer(torch.cat([a_t, w + self.weight_tokens, e_t], dim=1))
+            outs.append(self._mix(q_t, out, N))
+            w = out[:, N:N + 3]  # ŵ_t carries to step t + 1
+        return torch.stack(outs, dim=1)
