@@ -1,4 +1,4 @@
-"""JAD3 speed on continuous Pistonball 15 and Swimmer 10x2 (issue 3's targets).
+"""JAD3 speed on continuous Pistonball 15 and Swimmer 10x2: a 100k-step run's update and loop rates.
 
 Prints, per env: the raw adapter's env steps/s (random actions), the learner's updates/s in
 isolation (batch 100 from a filled buffer), the whole training loop's env steps/s, and the
