@@ -36,5 +36,5 @@ learning_starts: 0       # int [0, inf) | no learner updates before this many en
 updates_per_round: 0     # int [0, inf) | learner updates after each collection round; 0: one per new episode/transition
 lr: 0.001                # float (0, inf) | learning rate
 grad_norm_clip: 0.5      # float (0, inf) | max gradient norm
-keep_freed_memory: true  # bool | keep freed memory mapped (glibc mallopt): ~400x fewer page faults per QMIX update (bench/allocator.py)
+keep_freed_memory: true  # bool | keep freed memory mapped (glibc mallopt): ~75x fewer page faults, ~1.2x faster QMIX update (bench/allocator.py)
 torch_threads: 1         # int [1, 256] | 1 when runs share the cores; 2 makes one continuous run alone ~1.2x faster (docs/performance.md)

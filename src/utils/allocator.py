@@ -2,9 +2,9 @@
 
 A QMIX update on 15-piston Pistonball allocates and frees tens of MB of temporaries; with glibc's
 defaults large blocks are mmap'ed and returned to the kernel on free, and every update then
-faults its pages in again (~41,000 minor page faults per update, seconds of system time per
-40 updates). Raising the mmap and trim thresholds keeps those pages: ~100 faults per update
-(``bench/allocator.py``). Applied by the run to its own process (``keep_freed_memory``); a no-op
+faults its pages in again (~42,600 minor page faults and ~70 ms of system time per update).
+Raising the mmap and trim thresholds keeps those pages: ~570 faults and ~1 ms, and the update
+runs ~1.2x faster (``bench/allocator.py``; numbers in docs/performance.md). Applied by the run to its own process (``keep_freed_memory``); a no-op
 where the C library is not glibc.
 """
 from __future__ import annotations
