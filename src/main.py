@@ -30,7 +30,10 @@ from decomarl.registry import RegistryError, load_components
 from decomarl.validate import validate
 from decomarl.run import run_experiment
 from decomarl.utils.logging import Logger, console_logger
-from decomarl.utils.sacred_files import DurableFileStorageObserver, flush_run
+from decomarl.utils.observers import build_observers, run_root
+from decomarl.utils.sacred_files import flush_run
+
+RUN_DIR_FILE = "DECOMARL_RUN_DIR_FILE"  # env var: a file the run writes its run dir to (sweep jobs read it)
 
 SETTINGS.CAPTURE_MODE = "sys"  # "fd" drops the tail of cout.txt under load
 SETTINGS.DEFAULT_BEAT_INTERVAL = 0  # no heartbeat thread: the loop flushes at log intervals (flush_run)
@@ -59,8 +62,9 @@ def stem(name: str) -> str:
     return os.path.splitext(os.path.basename(name))[0]
 
 
-def prepare(argv: list[str]) -> tuple[str, str, dict[str, Any], list[str]]:
-    """Parse and validate everything; raises ConfigError / RegistryError / ValueError."""
+def prepare(argv: list[str]) -> tuple[str, str, dict[str, Any], list[str], dict[str, Any]]:
+    """Parse and validate everything; raises ConfigError / RegistryError / ValueError.
+    -> (alg, env, config layers for Sacred, Sacred argv, the merged config)."""
     alg, env, rest, updates = split_argv(argv)
     overrides, named = get_config_updates(updates)
     if named:
@@ -69,7 +73,7 @@ def prepare(argv: list[str]) -> tuple[str, str, dict[str, Any], list[str]]:
     cfg = build_config(alg, env, flat)
     load_components(cfg.get("plugins") or [])
     validate(cfg, alg_name=alg)
-    return alg, env, load_layers(alg, env), rest
+    return alg, env, load_layers(alg, env), rest, cfg
 
 
 def _flatten(d: dict[str, Any], prefix: str = "") -> dict[str, Any]:
@@ -94,7 +98,10 @@ def make_experiment(alg: str, env: str, layers: dict[str, Any]) -> Experiment:
         run_dir = _run.observers[0].dir if _run.observers else None
         tb_dir = os.path.join(run_dir, "tb") if (run_dir and cfg.use_tensorboard) else None
         logger = Logger(console_logger(), _run, tb_dir, flush=lambda: flush_run(_run))
-        logger.console.info(f"run directory: {run_dir}")
+        logger.console.info(f"run directory: {run_dir}" + (" (resumed)" if cfg.resume else ""))
+        if run_dir and os.environ.get(RUN_DIR_FILE):
+            with open(os.environ[RUN_DIR_FILE], "w") as f:
+                f.write(os.path.abspath(run_dir))
         logger.console.info("config layers: " + " <- ".join(os.path.relpath(p) for p in layer_paths(alg, env)))
         try:
             return run_experiment(cfg, logger, run_dir)
@@ -134,14 +141,15 @@ def run_sacred(ex: Experiment, argv: list[str]) -> int:
 
 def main(argv: list[str]) -> int:
     try:
-        alg, env, layers, rest = prepare(argv[1:])
+        alg, env, layers, rest, cfg = prepare(argv[1:])
+        resume = cfg.get("resume") or None
+        root = os.path.dirname(os.path.abspath(resume)) if resume else run_root(cfg, stem(env), stem(alg))
+        observers = build_observers(cfg, root, resume_dir=resume)
     except (ConfigError, RegistryError, ValueError, FileNotFoundError) as e:
         print(f"decomarl: error: {e}", file=sys.stderr)
         return 2
     ex = make_experiment(alg, env, layers)
-    overrides, _ = get_config_updates(split_argv(argv[1:])[3])
-    results = overrides.get("local_results_path", layers.get("local_results_path", "results"))
-    ex.observers.append(DurableFileStorageObserver(os.path.join(results, "sacred", stem(env), stem(alg))))
+    ex.observers.extend(observers)
     return run_sacred(ex, [argv[0], *rest])
 
 

@@ -29,6 +29,7 @@ from .utils.checkpoint import (check_fits, check_meta, generators, global_rng_st
                                run_meta, save_checkpoint, set_global_rng_state)
 from .utils.allocator import keep_freed_memory
 from .utils.logging import Logger, mean_stats
+from .utils.sacred_files import trim_metrics
 
 
 def set_seed(seed: int) -> None:
@@ -97,9 +98,10 @@ class Experiment:
         self.console.info(f"saved checkpoint {self.last_checkpoint}")
         self.logger.flush()
 
-    def load(self, resume: bool) -> None:
-        """Load the learner from ``checkpoint_path``; ``resume``: also everything else (see module doc)."""
-        path, ckpt = load_checkpoint(self.cfg.checkpoint_path, int(self.cfg.load_step), warn=self.console.warning)
+    def load(self, source: str, load_step: int, resume: bool) -> None:
+        """Load the learner from ``source`` (a run dir or checkpoint); ``resume``: also everything
+        else (see module doc)."""
+        path, ckpt = load_checkpoint(source, load_step, warn=self.console.warning)
         check_meta(path, ckpt, run_meta(self.cfg, self.info))
         check_fits(path, ckpt["learner"], self.learner.state_dict())
         try:
@@ -164,8 +166,14 @@ class Experiment:
     # --- training ----------------------------------------------------------------------------
     def train(self) -> dict[str, float]:
         cfg = self.cfg
-        if cfg.checkpoint_path:
-            self.load(resume=not cfg.evaluate)
+        if cfg.resume:  # continue this run's own record from its latest checkpoint
+            self.load(cfg.resume, 0, resume=True)
+            if self.run_dir:
+                dropped = trim_metrics(self.run_dir, self.runner.t_env)
+                if dropped:
+                    self.console.info(f"dropped {dropped} metric points logged after t_env {self.runner.t_env}")
+        elif cfg.checkpoint_path:
+            self.load(cfg.checkpoint_path, int(cfg.load_step), resume=not cfg.evaluate)
         if cfg.evaluate:
             stats = self.test()
             self.logger.print_recent(self.runner.t_env)
@@ -183,7 +191,7 @@ class Experiment:
         cfg, runner, loop = self.cfg, self.runner, self.loop
         t_start, t0_env, t0_upd = time.time(), runner.t_env, self.n_updates
         self.window_start = t_start
-        if not cfg.checkpoint_path:
+        if not (cfg.checkpoint_path or cfg.resume):
             loop.last_test = loop.last_log = loop.last_save = loop.window_env = runner.t_env
             self.test()
         bar = tqdm(total=int(cfg.t_max), initial=runner.t_env, disable=not cfg.use_tqdm, file=sys.stderr,

@@ -3,6 +3,7 @@ constrain each other, the env, the checkpoint to load and the results folder. Ea
 one-line ``ConfigError`` raised before a run directory exists."""
 from __future__ import annotations
 
+import json
 import os
 import sys
 import tempfile
@@ -46,8 +47,11 @@ def validate(cfg: Mapping[str, Any], alg_name: str = "") -> None:
             except ValueError as e:
                 raise ConfigError(str(e)) from None
     check_results_path(str(cfg.get("local_results_path", "results")))
-    if cfg.get("checkpoint_path"):
-        check_checkpoint(frozen, info)
+    if cfg.get("resume"):
+        check_resume_dir(str(cfg["resume"]))
+        check_checkpoint(frozen, info, str(cfg["resume"]), 0, "resume")
+    elif cfg.get("checkpoint_path"):
+        check_checkpoint(frozen, info, str(cfg["checkpoint_path"]), int(cfg.get("load_step", 0)), "checkpoint_path")
 
 
 def _related_keys(cfg: Mapping[str, Any]) -> None:
@@ -56,6 +60,22 @@ def _related_keys(cfg: Mapping[str, Any]) -> None:
                           f"the learner could never sample a batch")
     if cfg.get("evaluate") and not cfg.get("checkpoint_path"):
         raise ConfigError("evaluate: True needs checkpoint_path (a run dir or checkpoint file to evaluate)")
+    if cfg.get("resume"):
+        for other in ("checkpoint_path", "evaluate"):
+            if cfg.get(other):
+                raise ConfigError(f"resume: continues a run from its own latest checkpoint; leave {other} unset")
+
+
+def check_resume_dir(path: str) -> None:
+    """``resume`` names a run directory (its run.json is there)."""
+    run_json = os.path.join(path, "run.json")
+    if not os.path.isfile(run_json):
+        raise ConfigError(f"resume={path}: not a run directory (no run.json)")
+    try:
+        with open(run_json) as f:
+            json.load(f)
+    except (OSError, ValueError) as e:
+        raise ConfigError(f"resume={path}: run.json unreadable ({e})") from None
 
 
 def _env_info(cfg: FrozenConfig) -> EnvInfo:
@@ -91,20 +111,20 @@ def check_results_path(path: str) -> None:
         raise ConfigError(f"local_results_path={path}: cannot write in {probe} ({e.strerror})") from None
 
 
-def check_checkpoint(cfg: FrozenConfig, info: EnvInfo) -> None:
+def check_checkpoint(cfg: FrozenConfig, info: EnvInfo, source: str, load_step: int, key: str) -> None:
     """The checkpoint exists, is readable, was written by this method on this env, and every tensor
     fits the networks this config builds (a learner is built here to compare shapes)."""
     cfg = FrozenConfig({"seed": 0, **cfg.to_dict()})  # Sacred adds the seed later; shapes do not depend on it
     try:
-        path, ckpt = load_checkpoint(cfg.checkpoint_path, int(cfg.load_step), warn=_warn)
+        path, ckpt = load_checkpoint(source, load_step, warn=_warn)
         check_meta(path, ckpt, run_meta(cfg, info))
         mac = controllers.get(cfg.mac)(info, cfg)
         learner = learners.get(cfg.learner)(mac, info, cfg)
         check_fits(path, ckpt["learner"], learner.state_dict())
     except FileNotFoundError as e:
-        raise ConfigError(str(e)) from None
+        raise ConfigError(str(e).replace("checkpoint_path=", f"{key}=")) from None
     except CheckpointError as e:
-        raise ConfigError(f"checkpoint_path: {e}") from None
+        raise ConfigError(f"{key}: {e}") from None
 
 
 def _warn(msg: str) -> None:

@@ -10,12 +10,13 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import time
 
 import pytest
 import torch
 
-from conftest import read_metrics, run_main, sacred_run_dirs, start_main
+from conftest import read_metrics, read_run, run_main, sacred_run_dirs, start_main
 
 RATES = {"env_steps_per_s", "updates_per_s"}  # wall-clock numbers, never equal
 CASES = {
@@ -73,7 +74,13 @@ def killed_and_resumed(request, tmp_path_factory):
     assert r.returncode == 0, r.stderr[-3000:]
     assert "not bit-exactly" not in r.stderr
     (u_run,), (r_run,) = sacred_run_dirs(str(root / "u")), sacred_run_dirs(str(root / "r"))
-    return {"u": u_run, "k": k_run, "r": r_run, "step": step}
+    # the same kill, resumed in place: a copy of K's run dir continued with resume=<dir>
+    i_run = str(root / "i" / os.path.relpath(k_run, str(root / "k")))
+    shutil.copytree(k_run, i_run)
+    i = run_main([*args, *COMMON, f"local_results_path={root / 'i'}", f"resume={i_run}"], cwd=str(root))
+    assert i.returncode == 0, i.stderr[-3000:]
+    assert sacred_run_dirs(str(root / "i")) == [i_run]  # no second run record
+    return {"u": u_run, "k": k_run, "r": r_run, "i": i_run, "step": step}
 
 
 def test_metrics_equal_the_uninterrupted_run(killed_and_resumed):
@@ -90,6 +97,22 @@ def test_metrics_equal_the_uninterrupted_run(killed_and_resumed):
         compared += len(want)
     assert {"test_return_mean", "return_mean"} <= set(u) and compared > 50
     assert any(s > step for s in r["test_return_mean"]["steps"])  # the resumed run really trained on
+
+
+def test_resume_in_place_continues_the_same_run_record(killed_and_resumed):
+    """resume=<run dir>: one run record whose metrics equal the uninterrupted run's (points the
+    killed run logged after its checkpoint are replaced), status COMPLETED, the resume listed."""
+    d = killed_and_resumed
+    u, i = read_metrics(d["u"]), read_metrics(d["i"])
+    assert set(u) == set(i)
+    for key in set(u) - RATES:
+        assert list(zip(i[key]["steps"], i[key]["values"])) == list(zip(u[key]["steps"], u[key]["values"])), key
+    run, killed = read_run(d["i"]), read_run(d["k"])
+    assert run["status"] == "COMPLETED" and run["start_time"] == killed["start_time"]
+    assert [r["after_status"] for r in run["resumes"]] == ["RUNNING"]  # SIGKILL left RUNNING behind
+    with open(os.path.join(d["i"], "cout.txt")) as f:
+        cout = f.read()
+    assert cout.count("run directory:") == 2 and "(resumed)" in cout
 
 
 def test_weights_equal_the_uninterrupted_run(killed_and_resumed):

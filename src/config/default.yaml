@@ -18,6 +18,9 @@ log_interval: 5000       # int [1, inf) | env steps between console lines (metri
 use_tensorboard: true    # bool | event file in <run dir>/tb
 use_tqdm: true           # bool | progress bar (Sacred's captured output keeps one line of it)
 local_results_path: results   # str | run dirs go to <this>/sacred/<env-config>/<config>/<id>/
+observers: [file]        # strs | run records: file (run dirs under local_results_path), sql (needs sql_url), mongo (needs mongo_url)
+sql_url: ""              # str | SQLAlchemy URL for the sql observer: sqlite:///runs.db or postgresql://user@host:port/db
+mongo_url: ""            # str | MongoDB URL for the mongo observer: mongodb://host:port/db
 env_step_timeout: 600.0  # float (0, inf) | seconds an env worker may take to answer one call before the run stops naming it
 
 # --- checkpoints ---
@@ -27,6 +30,8 @@ save_buffer: true        # bool | checkpoints hold the replay buffer (needed for
 checkpoint_path: ""      # str | a run dir (or its models/ dir, or a checkpoint.pt) to load from
 load_step: 0             # int [0, inf) | 0: latest; else the saved step closest to this
 evaluate: false          # bool | with checkpoint_path: only run the test episodes
+resume: ""               # str | a run dir to continue in place: its latest checkpoint, the same run record (metrics and cout.txt go on)
+transfer_from: ""        # str | a run dir or checkpoint whose agent (actor and critic) weights start this run; the agent count may differ
 
 # --- learning (common) ---
 gamma: 0.99              # float [0, 1] | discount factor
