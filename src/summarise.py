@@ -5,6 +5,11 @@ step reaching ``--threshold``, wall-clock) and the mean over runs. ``--group-by 
 adds a column per config key and a mean per distinct value (e.g. JAD3 individual vs joint,
 which share one run folder); a key that older runs predate shows as ``(unset)`` there.
 ``--last actor_saturated critic_loss`` adds the last logged value of those metrics.
+
+Each row shows the run's status: COMPLETED, FAILED, INTERRUPTED (stopped by a signal, resumable
+with ``resume=<run dir>``) or RUNNING (live, or killed without a word), with ``+N resumes`` when it
+was continued in place. Only COMPLETED runs go into the means unless ``--include-partial``; the
+wall-clock of a resumed run is the sum of its attempts, not the time between first start and end.
 """
 from __future__ import annotations
 
@@ -59,15 +64,32 @@ def summarise_run(path: str, threshold: float, group_by: list[str] = (), last: l
     test = metrics.get("test_return_mean", {"steps": [], "values": []})
     steps, values = test["steps"], test["values"]
     reached = next((s for s, v in zip(steps, values) if v >= threshold), None)
-    wall = None
-    if run.get("start_time") and run.get("stop_time"):
-        wall = (datetime.fromisoformat(run["stop_time"]) - datetime.fromisoformat(run["start_time"])).total_seconds()
-    return {"run": path, "seed": config.get("seed"), "status": run.get("status"),
+    resumes = run.get("resumes", [])
+    return {"run": path, "seed": config.get("seed"), "status": run.get("status"), "resumes": len(resumes),
+            "wall_s": wall_clock(run),
             "final": values[-1] if values else float("nan"), "best": max(values) if values else float("nan"),
             "last5": float(np.mean(values[-5:])) if values else float("nan"),
-            "first_reach": reached, "t_env": steps[-1] if steps else 0, "wall_s": wall,
+            "first_reach": reached, "t_env": steps[-1] if steps else 0,
             "group": tuple(str(config_value(config, k)) for k in group_by),
             "last": tuple(metrics[k]["values"][-1] if metrics.get(k, {}).get("values") else None for k in last)}
+
+
+def wall_clock(run: dict) -> float | None:
+    """Seconds the run spent running: start to stop, less the gaps between a stop and its resume."""
+    if not (run.get("start_time") and run.get("stop_time")):
+        return None
+    total, start = 0.0, run["start_time"]
+    for r in run.get("resumes", []):
+        if r.get("stopped"):
+            total += (datetime.fromisoformat(r["stopped"]) - datetime.fromisoformat(start)).total_seconds()
+        start = r["time"]
+    return total + (datetime.fromisoformat(run["stop_time"]) - datetime.fromisoformat(start)).total_seconds()
+
+
+def status_label(row: dict[str, Any]) -> str:
+    """``COMPLETED``, ``INTERRUPTED +1 resume``, ... (``?`` when run.json has no status)."""
+    n = row["resumes"]
+    return f"{row['status'] or '?'}" + (f" +{n} resume{'s' if n > 1 else ''}" if n else "")
 
 
 def config_value(config: dict, key: str) -> Any:
@@ -102,6 +124,8 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--last", nargs="+", default=[], metavar="METRIC",
                     help="logged metrics whose last value gets a column (e.g. actor_saturated)")
     ap.add_argument("--markdown", action="store_true", help="print a Markdown table")
+    ap.add_argument("--include-partial", action="store_true",
+                    help="put runs that did not complete (failed, interrupted, running) into the means too")
     args = ap.parse_args(argv)
     rows = []
     for p in run_dirs(args.paths):
@@ -115,14 +139,18 @@ def main(argv: list[str] | None = None) -> None:
     for i, key in enumerate(args.last):
         if rows and all(r["last"][i] is None for r in rows):
             raise SystemExit(f"decomarl.summarise: error: --last {key}: no run logged it")
-    header = ["run", *args.group_by, "seed", "final", "last5", "best", f"first>={args.threshold:g}", "t_env", "wall_s",
+    header = ["run", *args.group_by, "seed", "status", "final", "last5", "best", f"first>={args.threshold:g}", "t_env", "wall_s",
               *args.last]
-    table = [[r["run"], *r["group"], str(r["seed"]), f"{r['final']:.2f}", f"{r['last5']:.2f}", f"{r['best']:.2f}",
+    table = [[r["run"], *r["group"], str(r["seed"]), status_label(r), f"{r['final']:.2f}", f"{r['last5']:.2f}", f"{r['best']:.2f}",
               str(r["first_reach"] or "-"), str(r["t_env"]), _wall(r["wall_s"]),
               *("-" if v is None else f"{v:.3g}" for v in r["last"])] for r in rows]
-    table += [[f"mean of {m['n']}", *g, "", f"{m['final']:.2f}", f"{m['last5']:.2f}", f"{m['best']:.2f}", "", "",
-               _wall(m["wall_s"]), *[""] * len(args.last)] for g, m in group_means(rows).items()]
+    counted = rows if args.include_partial else [r for r in rows if r["status"] == "COMPLETED"]
+    table += [[f"mean of {m['n']}", *g, "", "", f"{m['final']:.2f}", f"{m['last5']:.2f}", f"{m['best']:.2f}", "", "",
+               _wall(m["wall_s"]), *[""] * len(args.last)] for g, m in group_means(counted).items()]
     print(format_table(header, table, args.markdown))
+    left_out = len(rows) - len(counted)
+    if left_out:
+        print(f"{left_out} run(s) not COMPLETED are left out of the means (--include-partial puts them in)")
 
 
 def _wall(seconds: float | None) -> str:

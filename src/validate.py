@@ -46,6 +46,13 @@ def validate(cfg: Mapping[str, Any], alg_name: str = "") -> None:
                 AgentGroups(cfg[key], info.n_agents, key)
             except ValueError as e:
                 raise ConfigError(str(e)) from None
+    for key, reg in (("agent", agents), ("actor", agents), ("mixer", mixers)):
+        component = reg.get(cfg[key]) if cfg.get(key) else None
+        if hasattr(component, "check_env"):  # what a network needs from the env (e.g. entity sizes)
+            try:
+                component.check_env(info, frozen)
+            except ValueError as e:
+                raise ConfigError(str(e)) from None
     check_results_path(str(cfg.get("local_results_path", "results")))
     if cfg.get("resume"):
         check_resume_dir(str(cfg["resume"]))

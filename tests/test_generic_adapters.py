@@ -199,6 +199,7 @@ def test_pettingzoo_bad_env_args_are_one_line_errors(toy_module):
     cases = [({"env": toy_module, "kwargs": {"action": "multidiscrete"}}, "env_args.env:.*MultiDiscrete"),
              ({"env": toy_module, "kwargs": {"action": "mixed"}}, "env_args.env:.*Box.*Discrete"),
              ({"env": "no_such_module_xyz"}, "env_args.env: cannot import"),
+             ({"env": "pettingzoo.sisl.pursuit_v4"}, r"cannot import.*available in pettingzoo.sisl: .*pursuit_v6"),
              ({"env": "json"}, "env_args.env: module 'json' has no parallel_env"),
              ({"env": toy_module, "kwargs": {"nope": 1}}, "env_args.kwargs:"),
              ({"env": toy_module, "reward": "max"}, "env_args.reward:"),

@@ -43,8 +43,8 @@ def test_group_by_splits_runs_of_one_folder(tmp_path, capsys):
     assert means[1][:4] == ["mean", "of", "1", "joint"] and float(means[1][4]) == pytest.approx(40.0)
     summarise.main([str(tmp_path), "--group-by", "actor_update", "--markdown"])
     md = capsys.readouterr().out.splitlines()
-    assert md[0] == "| run | actor_update | seed | final | last5 | best | first>=90 | t_env | wall_s |"
-    assert "| mean of 2 | individual |  | 80.00 | 50.00 | 80.00 |  |  | 120 |" in md
+    assert md[0] == "| run | actor_update | seed | status | final | last5 | best | first>=90 | t_env | wall_s |"
+    assert "| mean of 2 | individual |  |  | 80.00 | 50.00 | 80.00 |  |  | 120 |" in md
 
 
 def test_group_by_unknown_key_names_it(tmp_path):

@@ -14,7 +14,7 @@ from decomarl.learners import q_learner as q_learner_module
 from decomarl.learners.q_learner import QLearner
 from decomarl.modules.mixers.transformer_mixer import TransformerMixer
 
-from conftest import make_cfg, random_pistonball_return, train_in_process
+from conftest import make_cfg, random_pistonball_return, run_main, train_in_process
 
 
 def pistonball_info(n: int) -> EnvInfo:
@@ -55,6 +55,16 @@ def test_env_without_entities_is_a_one_line_error():
         TransformerMixer.from_config(bare, cfg)
     with pytest.raises(ValueError, match="agent_groups"):
         DiscreteController(pistonball_info(5), make_cfg("transf_qmix", overrides={"agent_groups": "individual"}))
+
+
+def test_env_without_entities_is_refused_before_the_run_starts(tmp_path):
+    """The config check runs the networks' own env checks: exit 2, one line, no run directory."""
+    r = run_main(["--config=transf_qmix", "--env-config=pettingzoo", "with",
+                  "env_args.env=pettingzoo.butterfly.cooperative_pong_v6", f"local_results_path={tmp_path / 'r'}"],
+                 cwd=str(tmp_path))
+    assert r.returncode == 2 and r.stderr.strip().count("\n") == 0, r.stderr
+    assert "agent: transformer needs an env that declares its observation entities" in r.stderr
+    assert not (tmp_path / "r").exists()
 
 
 @pytest.mark.parametrize("recurrent", [True, False])

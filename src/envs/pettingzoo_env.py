@@ -42,6 +42,8 @@ re-creates its walkers on every reset, seeded from its ``seed_val``. State held 
 from __future__ import annotations
 
 import importlib
+import pkgutil
+import re
 import warnings
 from collections import deque
 from typing import Any, Mapping, Sequence
@@ -69,6 +71,19 @@ def plain(v: Any) -> Any:
     return v
 
 
+def _siblings(env: str) -> str:
+    """`` (available in pettingzoo.sisl: multiwalker_v10, pursuit_v6)`` when ``env``'s package imports."""
+    package = env.rpartition(".")[0]
+    if not package:
+        return ""
+    try:
+        path = importlib.import_module(package).__path__
+    except (ImportError, AttributeError):
+        return ""
+    names = sorted(m.name for m in pkgutil.iter_modules(path) if re.search(r"_v\d+$", m.name))
+    return f" (available in {package}: {', '.join(names)})" if names else ""
+
+
 def make_parallel_env(env: Any, kwargs: Mapping[str, Any] | None, render_mode: str | None) -> Any:
     """``import env; env.parallel_env(**kwargs)`` with one-line errors naming the env_args key."""
     if not isinstance(env, str) or not env:
@@ -78,8 +93,7 @@ def make_parallel_env(env: Any, kwargs: Mapping[str, Any] | None, render_mode: s
     try:
         module = importlib.import_module(env)
     except ImportError as e:
-        hint = " (pip install -e '.[sisl]')" if env.startswith("pettingzoo.sisl") else ""
-        raise ValueError(f"env_args.env: cannot import {env!r}: {_line(e)}{hint}") from None
+        raise ValueError(f"env_args.env: cannot import {env!r}: {_line(e)}{_siblings(env)}") from None
     factory = getattr(module, "parallel_env", None)
     if not callable(factory):
         raise ValueError(f"env_args.env: module {env!r} has no parallel_env() (AEC-only envs do not fit)")

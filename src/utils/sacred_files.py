@@ -43,6 +43,7 @@ class DurableFileStorageObserver(FileStorageObserver):
             self.run_entry["start_time"] = prev.get("start_time", self.run_entry["start_time"])
             self.run_entry["resumes"] = [*prev.get("resumes", []),
                                          {"time": start_time.isoformat(), "after_status": prev.get("status"),
+                                          "stopped": prev.get("stop_time") or prev.get("heartbeat"),
                                           "host": host_info.get("hostname")}]
             self.save_json(self.run_entry, "run.json")
         return run_id

@@ -86,19 +86,26 @@ class TransformerAgent(nn.Module):
         self.q_head = nn.Linear(embed, n_actions)
 
     @classmethod
-    def from_config(cls, input_dim: int, n_actions: int, groups: AgentGroups, info: EnvInfo,
-                    cfg: Any) -> "TransformerAgent":
-        """Build from the run config; one-line errors for what this agent cannot honour."""
+    def check_env(cls, info: EnvInfo, cfg: Any) -> None:
+        """One-line errors for what this agent cannot honour (run by the config check, before a run starts)."""
         if info.obs_entity_dim <= 0:
             raise TransformerConfigError("agent: transformer needs an env that declares its observation entities "
-                             "(EnvInfo.obs_entity_dim); this env declares none")
+                                         "(EnvInfo.obs_entity_dim); this env declares none")
         if info.obs_shape % info.obs_entity_dim:
-            raise TransformerConfigError(f"EnvInfo.obs_entity_dim: {info.obs_entity_dim} does not divide obs_shape {info.obs_shape}")
-        if groups.n_groups != 1:
-            raise TransformerConfigError("agent_groups: the transformer agent is one network shared by all agents; use 'shared'")
-        if cfg.obs_agent_id:
-            raise TransformerConfigError("obs_agent_id: the transformer agent takes no agent id (its size would depend on "
-                             "n_agents); set it to false")
+            raise TransformerConfigError(f"EnvInfo.obs_entity_dim: {info.obs_entity_dim} does not divide obs_shape "
+                                         f"{info.obs_shape}")
+        if AgentGroups(cfg.get("agent_groups", "shared"), info.n_agents, "agent_groups").n_groups != 1:
+            raise TransformerConfigError("agent_groups: the transformer agent is one network shared by all agents; "
+                                         "use 'shared'")
+        if cfg.get("obs_agent_id"):
+            raise TransformerConfigError("obs_agent_id: the transformer agent takes no agent id (its size would depend "
+                                         "on n_agents); set it to false")
+
+    @classmethod
+    def from_config(cls, input_dim: int, n_actions: int, groups: AgentGroups, info: EnvInfo,
+                    cfg: Any) -> "TransformerAgent":
+        """Build from the run config (``check_env`` first)."""
+        cls.check_env(info, cfg)
         assert input_dim == info.obs_shape + n_actions * bool(cfg.obs_last_action), input_dim
         return cls(info.obs_entity_dim, n_actions, info.n_agents, bool(cfg.obs_last_action), **transformer_sizes(cfg))
 

@@ -44,13 +44,18 @@ class TransformerMixer(nn.Module):
         self.w2, self.b2 = nn.Linear(embed, embed), nn.Linear(embed, 1)
 
     @classmethod
-    def from_config(cls, info: EnvInfo, cfg: Any) -> "TransformerMixer":
+    def check_env(cls, info: EnvInfo, cfg: Any) -> None:  # noqa: ARG003 - the config check's signature
+        """One-line errors for envs this mixer cannot read (run by the config check, before a run starts)."""
         if info.state_entity_dim <= 0:
             raise TransformerConfigError("mixer: transformer needs an env that declares its state entities "
-                             "(EnvInfo.state_entity_dim); this env declares none")
+                                         "(EnvInfo.state_entity_dim); this env declares none")
         if info.state_shape % info.state_entity_dim:
-            raise TransformerConfigError(f"EnvInfo.state_entity_dim: {info.state_entity_dim} does not divide state_shape "
-                             f"{info.state_shape}")
+            raise TransformerConfigError(f"EnvInfo.state_entity_dim: {info.state_entity_dim} does not divide "
+                                         f"state_shape {info.state_shape}")
+
+    @classmethod
+    def from_config(cls, info: EnvInfo, cfg: Any) -> "TransformerMixer":
+        cls.check_env(info, cfg)
         return cls(info.state_entity_dim, int(cfg.transf_embed), recurrent=bool(cfg.transf_mixer_recurrent),
                    **transformer_sizes(cfg))
 
