@@ -14,6 +14,7 @@ t_max: 100000            # int [1, inf) | env steps
 test_interval: 5000      # int [1, inf) | env steps between test phases
 test_nepisode: 25        # int [1, 1000] | greedy test episodes per test phase
 test_seed: 1000000       # int [0, 4294967295] | test episodes use seeds test_seed .. test_seed + test_nepisode - 1, at every test
+test_seeding: each       # {each, first} | each: seed test_seed + i for test episode i; first: only the first is seeded, the rest continue its env's generator (the thesis's code)
 log_interval: 5000       # int [1, inf) | env steps between console lines (metrics.json is flushed then too)
 use_tensorboard: true    # bool | event file in <run dir>/tb
 use_tqdm: true           # bool | progress bar (Sacred's captured output keeps one line of it)
@@ -39,7 +40,9 @@ batch_size: 20           # int [1, inf) | episodes (recurrent) or transitions (f
 buffer_size: 1000        # int [1, inf) | episodes or transitions kept (at least batch_size)
 learning_starts: 0       # int [0, inf) | no learner updates before this many env steps (beside start_steps' random actions)
 updates_per_round: 0     # int [0, inf) | learner updates after each collection round; 0: one per new episode/transition
+update_schedule: round   # {round, episode} | round: a round's updates right after it; episode: saved up until an episode ends (the thesis's code)
 lr: 0.001                # float (0, inf) | learning rate
+optimizer_epsilon: 1.0e-8 # float (0, inf) | Adam's ε (PyTorch's default); continuous methods: actor_/critic_optimizer_epsilon override it
 grad_norm_clip: 0.5      # float (0, inf) | max gradient norm
 keep_freed_memory: true  # bool | keep freed memory mapped (glibc mallopt): ~75x fewer page faults, ~1.2x faster QMIX update (bench/allocator.py)
 torch_threads: 1         # int [1, 256] | 1 when runs share the cores; 2 makes one continuous run alone ~1.2x faster (docs/performance.md)

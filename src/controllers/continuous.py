@@ -2,7 +2,7 @@
 
 Training actions: uniform in the Box for the first ``start_steps`` env steps, then
 π(o) + N(0, σ_t) with σ_t decayed linearly from ``sigma_start`` to ``sigma_finish`` over
-``sigma_anneal_time`` steps, clipped to the Box. Test actions are π(o).
+``sigma_anneal_time`` steps (where the decay starts and ends: ``sigma_schedule``), clipped to the Box. Test actions are π(o).
 """
 from __future__ import annotations
 
@@ -15,7 +15,7 @@ from ..components.obs_history import feature_dim
 from ..envs.base import EnvInfo
 from ..modules.grouping import AgentGroups
 from ..registry import agents, controllers
-from ..utils.schedules import LinearSchedule
+from ..utils.schedules import sigma_schedule
 
 
 def add_agent_id(x: torch.Tensor, n_agents: int) -> torch.Tensor:
@@ -41,8 +41,7 @@ class ContinuousController(nn.Module):
                                  f"(forward = squash(preactivation(inputs)))")
         self.register_buffer("low", torch.tensor(info.action_low, dtype=torch.float32), persistent=False)
         self.register_buffer("high", torch.tensor(info.action_high, dtype=torch.float32), persistent=False)
-        anneal = int(cfg.sigma_anneal_time) or int(cfg.t_max)  # 0: over the whole run
-        self.sigma = LinearSchedule(cfg.sigma_start, cfg.sigma_finish, anneal)
+        self.sigma = sigma_schedule(cfg.sigma_start, cfg.sigma_finish, cfg)
         self.start_steps = int(cfg.start_steps)
         self.generator = torch.Generator().manual_seed(int(cfg.seed))
 

@@ -55,6 +55,13 @@ def compiled(loss: Callable) -> Callable:
     return run
 
 
+def adam_epsilon(cfg: Any, network: str) -> float:
+    """Adam's ε of the ``actor`` or ``critic`` optimiser: ``<network>_optimizer_epsilon``, or
+    ``optimizer_epsilon`` when that is null (the thesis's code has one ε for both)."""
+    own = cfg.get(f"{network}_optimizer_epsilon")
+    return float(cfg.optimizer_epsilon if own is None else own)
+
+
 def saturated_fraction(z: torch.Tensor) -> float:
     """Fraction of action entries whose pre-tanh output is in tanh's flat zone."""
     return (z.detach().abs() > SATURATED_Z).float().mean().item()
@@ -64,6 +71,9 @@ class ActorCriticLearner:
     action_type = "continuous"
     buffer = "transition"
     n_approx = 1
+    # weights that fit another number of agents (utils/transfer.py); the mixer is sized by the count
+    transferable = {"mac": "actor_groups", "target_mac": "actor_groups",
+                    "critic": "critic_groups", "target_critic": "critic_groups"}
 
     def __init__(self, mac: Any, info: EnvInfo, cfg: Any) -> None:
         self.mac, self.cfg, self.info = mac, cfg, info
@@ -76,8 +86,8 @@ class ActorCriticLearner:
         self.target_actor_weights = FlatParameters([self.target_mac], grads=False)
         self.target_critic_weights = FlatParameters([self.target_critic, self.target_mixer], grads=False)
         self.actor_params, self.critic_params = self.actor_weights.leaves, self.critic_weights.leaves
-        self.actor_optimiser = adam([self.actor_weights.flat], cfg.actor_lr, fused=True)
-        self.critic_optimiser = adam([self.critic_weights.flat], cfg.critic_lr, fused=True)
+        self.actor_optimiser = adam([self.actor_weights.flat], cfg.actor_lr, adam_epsilon(cfg, "actor"), fused=True)
+        self.critic_optimiser = adam([self.critic_weights.flat], cfg.critic_lr, adam_epsilon(cfg, "critic"), fused=True)
         self.n_updates = 0
         if cfg.compile:
             self.critic_loss = compiled(self.critic_loss)
@@ -112,12 +122,17 @@ class ActorCriticLearner:
         return batch.reward.view(shape) + self.cfg.gamma * (1 - batch.terminated.view(shape)) * next_q
 
     def actor_loss(self, objective: torch.Tensor, z: torch.Tensor) -> torch.Tensor:
-        """−E[J] + λ·E[z²] with λ = ``actor_preact_reg`` (0: the thesis's plain objective). The
-        penalty on the pre-tanh output, as in the MADDPG reference code's action regulariser,
-        keeps z out of tanh's flat zone, where the actor's gradient vanishes."""
+        """−E[J] + λ·E[z²] + μ·E[a²], λ = ``actor_preact_reg``, μ = ``actions_regularization``
+        (both 0: the thesis's plain objective). The penalty on the pre-tanh output z, as in the
+        MADDPG reference code's action regulariser, keeps z out of tanh's flat zone, where the
+        actor's gradient vanishes; the one on the actions a = squash(z) is the thesis's code's
+        (μ = 1e-3 where its ``actions_regularization`` is on), the mean over batch, agents and
+        action dimensions."""
         loss = -objective.mean()
         if self.cfg.actor_preact_reg:
             loss = loss + self.cfg.actor_preact_reg * z.pow(2).mean()
+        if self.cfg.actions_regularization:
+            loss = loss + self.cfg.actions_regularization * self.mac.actor.squash(z).pow(2).mean()
         return loss
 
     # --- the two losses a learner defines (``compile: true`` compiles them) ----------------------

@@ -18,7 +18,7 @@ import torch.nn.functional as F
 from ..components.transition_buffer import TransitionBatch
 from ..envs.base import EnvInfo
 from ..registry import learners
-from ..utils.schedules import LinearSchedule
+from ..utils.schedules import sigma_schedule
 from .actor_critic import ActorCriticLearner, saturated_fraction
 
 
@@ -40,8 +40,7 @@ class JAD3Learner(ActorCriticLearner):
     def __init__(self, mac: Any, info: EnvInfo, cfg: Any) -> None:
         self.check_config(cfg)
         super().__init__(mac, info, cfg)
-        anneal = int(cfg.sigma_anneal_time) or int(cfg.t_max)
-        self.target_sigma = LinearSchedule(cfg.target_sigma_start, cfg.target_sigma_finish, anneal)
+        self.target_sigma = sigma_schedule(cfg.target_sigma_start, cfg.target_sigma_finish, cfg)
         self.generator = torch.Generator().manual_seed(int(cfg.seed) + 1)
         self.n_critic_updates = 0
 
@@ -72,6 +71,13 @@ class JAD3Learner(ActorCriticLearner):
             q = self.mix(self.mixer, q, batch.state)  # (B, 2)
         return (q.min(dim=1).values if self.cfg.actor_min else q[:, 0]), z
 
+    def actor_update_due(self) -> bool:
+        """After critic update k (1, 2, ...): the actor and targets update at k = d, 2d, ... or, with
+        ``policy_delay_first``, at k = 1, d + 1, 2d + 1, ... (the thesis's code: the first update
+        includes them)."""
+        k = self.n_critic_updates - 1 if self.cfg.policy_delay_first else self.n_critic_updates
+        return k % int(self.cfg.policy_delay) == 0
+
     def train(self, batch: TransitionBatch, t_env: int) -> dict[str, float]:
         """A critic step; every ``policy_delay``-th one also an actor step and the target update.
         The actor stats come with the updates that stepped the actor only (a log window averages
@@ -82,7 +88,7 @@ class JAD3Learner(ActorCriticLearner):
         stats = {"critic_loss": critic_loss.item(), "q_taken_mean": q.mean().item(), "critic_grad_norm": critic_norm,
                  "target_sigma": self.target_sigma(t_env)}
 
-        if self.n_critic_updates % self.cfg.policy_delay == 0:  # delayed actor and target updates
+        if self.actor_update_due():  # delayed actor and target updates
             actor_loss, z = self.policy_loss(batch)  # eq. 54
             stats.update(actor_loss=actor_loss.item(), actor_grad_norm=self.actor_step(actor_loss),
                          actor_saturated=saturated_fraction(z))

@@ -11,7 +11,7 @@ Whole episodes (as QMIX); the actors are the Q-learner's recurrent agents, outpu
         ``actor_logit_reg`` λ > 0 the actor loss adds λ·E[logits²] (off in the thesis's runs).
 
 Soft (or hard) target updates of actors and critic after every update; one gradient-norm clip
-(``grad_norm_clip``) for the actors and one for the critic; Adam with ε = ``optimizer_eps``.
+(``grad_norm_clip``) for the actors and one for the critic; Adam with ε = ``optimizer_epsilon``.
 """
 from __future__ import annotations
 
@@ -38,6 +38,7 @@ def greedy_one_hot(logits: torch.Tensor, avail: torch.Tensor) -> torch.Tensor:
 class MADDPGDiscreteLearner:
     action_type = "discrete"
     buffer = "episode"
+    transferable = {"mac": "agent_groups", "target_mac": "agent_groups"}  # the central critic reads all N actions
 
     def __init__(self, mac: Any, info: EnvInfo, cfg: Any) -> None:
         self.mac, self.info, self.cfg = mac, info, cfg
@@ -46,7 +47,7 @@ class MADDPGDiscreteLearner:
                                               hidden_dim=cfg.critic_hidden_dim)
         self.target_mac, self.target_critic = copy.deepcopy(mac), copy.deepcopy(self.critic)
         self.actor_params, self.critic_params = list(mac.parameters()), list(self.critic.parameters())
-        eps = float(cfg.optimizer_eps)
+        eps = float(cfg.optimizer_epsilon)
         self.actor_optimiser = torch.optim.Adam(self.actor_params, lr=cfg.lr, eps=eps, foreach=True)
         self.critic_optimiser = torch.optim.Adam(self.critic_params, lr=cfg.critic_lr, eps=eps, foreach=True)
         self.update_targets = TargetUpdater(cfg.target_update_mode, cfg.target_update_interval, cfg.target_tau)

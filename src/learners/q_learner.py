@@ -30,6 +30,8 @@ from .targets import TargetUpdater, adam, grad_step, masked_mse, td_lambda_targe
 class QLearner:
     action_type = "discrete"
     buffer = "episode"
+    # weights that fit another number of agents (utils/transfer.py); the mixer is sized by the count
+    transferable = {"mac": "agent_groups", "target_mac": "agent_groups"}
 
     @classmethod
     def check_config(cls, cfg: Mapping[str, Any]) -> None:
@@ -45,7 +47,7 @@ class QLearner:
         self.target_mac = copy.deepcopy(mac)
         self.target_mixer = copy.deepcopy(self.mixer)
         self.params = list(mac.parameters()) + (list(self.mixer.parameters()) if self.mixer else [])
-        self.optimiser = adam(self.params, cfg.lr)
+        self.optimiser = adam(self.params, cfg.lr, cfg.optimizer_epsilon)
         self.update_targets = TargetUpdater(cfg.target_update_mode, cfg.target_update_interval, cfg.target_tau)
         self.reward_stats = RunningMeanStd() if cfg.standardise_rewards else None
         self.reward_shift = bool(cfg.standardise_rewards and cfg.standardise_rewards_shift)

@@ -65,11 +65,12 @@ class TargetUpdater:
                 hard_update(target, online)
 
 
-def adam(params: list[torch.Tensor], lr: float, fused: bool = False) -> torch.optim.Adam:
-    """Adam with the multi-tensor (foreach) kernels: on CPU, PyTorch's default is a Python loop
-    over parameters, which small networks pay for in per-op overhead. ``fused``: one kernel
-    for the whole step (on one flat tensor: 42 µs against 99 µs for foreach, 20k parameters)."""
-    return torch.optim.Adam(params, lr=lr, fused=True) if fused else torch.optim.Adam(params, lr=lr, foreach=True)
+def adam(params: list[torch.Tensor], lr: float, eps: float = 1e-8, fused: bool = False) -> torch.optim.Adam:
+    """Adam (ε = ``eps``) with the multi-tensor (foreach) kernels: on CPU, PyTorch's default is a
+    Python loop over parameters, which small networks pay for in per-op overhead. ``fused``: one
+    kernel for the whole step (on one flat tensor: 42 µs against 99 µs for foreach, 20k parameters)."""
+    kernel = {"fused": True} if fused else {"foreach": True}
+    return torch.optim.Adam(params, lr=lr, eps=float(eps), **kernel)
 
 
 def grad_step(optimiser: torch.optim.Optimizer, params: list[torch.Tensor], loss: torch.Tensor, clip: float) -> float:

@@ -12,9 +12,15 @@ from ..registry import runners
 from .make_env import make_env
 
 
-def test_seeds(cfg: Any) -> list[int]:
-    """The fixed seeds of the test episodes, the same at every test of every run."""
-    return [int(cfg.test_seed) + i for i in range(int(cfg.test_nepisode))]
+def test_seeds(cfg: Any) -> list[int | None]:
+    """The seeds of one test phase's episodes, the same at every test of every run:
+    ``test_seeding: each``: test_seed + i for episode i; ``first``: test_seed for the first, None
+    (continue the env's generator) for the rest, the episodes then run one after another on one
+    env (the thesis's code)."""
+    n, seed = int(cfg.test_nepisode), int(cfg.test_seed)
+    if cfg.get("test_seeding", "each") == "first":
+        return [seed] + [None] * (n - 1)
+    return [seed + i for i in range(n)]
 
 
 def summarise_tests(returns: list[float], lengths: list[int]) -> dict[str, float]:
@@ -66,7 +72,7 @@ class EpisodeRunner:
         return rec, [episode_return]
 
     def run_tests(self) -> dict[str, float]:
-        """``test_nepisode`` greedy episodes on the test env, one fixed seed each."""
+        """``test_nepisode`` greedy episodes on the test env, seeded as ``test_seeds`` says."""
         returns, lengths = [], []
         for s in test_seeds(self.cfg):
             rec, ret = self.run(test_mode=True, env=self.test_env, seed=s)

@@ -20,11 +20,15 @@ mixer_args:              # dict? | passed to the mixer
 sigma_start: 0.2         # float [0, inf) | exploration noise σ, decayed linearly
 sigma_finish: 0.05       # float [0, inf) | σ at the end of the decay
 sigma_anneal_time: 0     # int [0, inf) | env steps of the σ decay; 0: over the whole run (t_max)
+sigma_schedule: zero     # {zero, zero_plus_start, after_start} | σ decays from step 0 over sigma_anneal_time; over sigma_anneal_time + start_steps (the thesis's code); or from start_steps on
 start_steps: 0           # int [0, inf) | uniform random actions for the first env steps
 actor_lr: 0.001          # float (0, inf) | actor learning rate
+actor_optimizer_epsilon: null    # float? (0, inf) | Adam's ε of the actor optimiser; null: optimizer_epsilon
+critic_optimizer_epsilon: null   # float? (0, inf) | Adam's ε of the critic (+ mixer) optimiser; null: optimizer_epsilon
 critic_lr: 0.001         # float (0, inf) | critic (+ mixer) learning rate
 actor_grad_norm_clip: 50.0   # float (0, inf) | actor max gradient norm
 actor_preact_reg: 0.0    # float [0, inf) | λ of a λ·E[z²] penalty on the pre-tanh actor output (0: off, as in the thesis)
+actions_regularization: 0.0  # float [0, inf) | μ of a μ·E[a²] penalty on the actor's actions after tanh (the thesis's code: 1e-3 where on)
 critic_grad_norm_clip: 50.0  # float (0, inf) | critic (+ mixer) max gradient norm
 target_tau: 0.005        # float (0, 1] | Polyak step of the target networks
 batch_size: 100          # int [1, inf) | transitions per update

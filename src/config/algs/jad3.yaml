@@ -8,6 +8,7 @@ mixer_args:
 actor_update: individual # {individual, joint} | individual: min_j Q_a_j (eq. 54); joint: min_j Q_tot_j
 actor_min: true          # bool | min over the two approximations; false: approximation 1 only (TD3 style)
 policy_delay: 1          # int [1, inf) | critic updates per actor + target update
+policy_delay_first: false    # bool | the actor + target updates come at critic updates 1, d+1, 2d+1, ... (the thesis's code) instead of d, 2d, ...
 target_sigma_start: 0.2  # float [0, inf) | target policy smoothing noise, decayed over the σ steps
 target_sigma_finish: 0.05    # float [0, inf) | target noise at the end of the decay
 target_noise_clip: 1.0   # float [0, inf) | c: the target noise is clipped to [-c, c]

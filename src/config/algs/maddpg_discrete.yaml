@@ -22,7 +22,7 @@ critic: central          # str | critic (registry `critics`): central Q(s, u_1..
 critic_hidden_dim: 256   # int [1, inf) | critic hidden units
 critic_lr: 0.001         # float (0, inf) | critic learning rate (lr: the actors')
 td_lambda: 0.8           # float [0, 1] | λ of the TD(λ) critic targets (0: one-step)
-optimizer_eps: 0.0001    # float (0, inf) | Adam ε of the actor and critic optimisers
+optimizer_epsilon: 0.0001    # Adam ε of the actor and critic optimisers
 target_update_mode: soft # {hard, soft} | hard: copy every target_update_interval updates; soft: polyak target_tau per update
 target_update_interval: 200  # int [1, inf) | updates between hard target copies
 target_tau: 0.005        # float (0, 1] | Polyak step per update (soft mode)

@@ -2,7 +2,8 @@
 env: pistonball           # str | env adapter (registry `envs`)
 env_args:                 # dict | passed to the env adapter
   n_pistons: 15           # int [2, inf) | pistons (agents)
-  time_penalty: -0.25     # float | reward every step
+  time_penalty: -0.25     # float | reward every step but the one that ends the episode
+  time_penalty_on_end: false  # bool | add time_penalty on the step that gets the ball to the wall too (PettingZoo and the thesis: no)
   continuous: true        # bool | actions in [-1, 1] instead of discrete choices
   n_actions: 2            # int [2, 3] | discrete choices (ignored when continuous)
   max_cycles: 125         # int [1, inf) | steps per episode at most

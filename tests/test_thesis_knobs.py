@@ -1,0 +1,152 @@
+"""Settings of the thesis's saved configurations that the framework exposes as keys: Adam's ε per
+optimiser, the action penalty after tanh, the phase of the policy delay, where the σ decay starts,
+the time penalty on the last step, updates saved up until an episode ends, and test seeding."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+from decomarl.envs.pistonball import PistonballEnv
+from decomarl.learners.q_learner import QLearner
+from decomarl.registry import controllers, learners
+from decomarl.runners.episode_runner import test_seeds as seeds_of
+from decomarl.utils.schedules import sigma_schedule
+
+from conftest import RecordingLogger, make_cfg
+
+CONT = {"env_args.n_pistons": 3, "compile": False}
+
+
+def _learner(alg: str, env: str, overrides: dict):
+    from decomarl.runners.make_env import make_env
+    cfg = make_cfg(alg, env, overrides)
+    env_ = make_env(cfg)
+    info = env_.get_env_info()
+    env_.close()
+    mac = controllers.get(cfg.mac)(info, cfg)
+    return learners.get(cfg.learner)(mac, info, cfg), cfg
+
+
+def _eps(optimiser: torch.optim.Optimizer) -> float:
+    return optimiser.param_groups[0]["eps"]
+
+
+def test_adam_epsilon_per_optimiser_falls_back_to_optimizer_epsilon():
+    jad3, _ = _learner("jad3", "pistonball_continuous",
+                       {**CONT, "optimizer_epsilon": 1e-6, "actor_optimizer_epsilon": 0.01})
+    assert (_eps(jad3.actor_optimiser), _eps(jad3.critic_optimiser)) == (0.01, 1e-6)
+    plain, _ = _learner("facmac", "pistonball_continuous", CONT)
+    assert (_eps(plain.actor_optimiser), _eps(plain.critic_optimiser)) == (1e-8, 1e-8)  # PyTorch's default
+    qmix, _ = _learner("qmix", "pistonball", {"env_args.n_pistons": 3, "optimizer_epsilon": 0.001})
+    assert isinstance(qmix, QLearner) and _eps(qmix.optimiser) == 0.001
+
+
+def test_actions_regularization_penalises_the_squashed_action_not_z():
+    learner, _ = _learner("jad3", "pistonball_continuous", {**CONT, "actions_regularization": 1e-3})
+    z = torch.tensor([[[3.0], [-0.5], [0.0]]])  # (B=1, N=3, A=1)
+    objective = torch.zeros(1, 3)
+    want = 1e-3 * torch.tanh(z).pow(2).mean()
+    assert torch.allclose(learner.actor_loss(objective, z), want)
+    both, _ = _learner("jad3", "pistonball_continuous", {**CONT, "actions_regularization": 1e-3, "actor_preact_reg": 0.1})
+    assert torch.allclose(both.actor_loss(objective, z), want + 0.1 * z.pow(2).mean())
+
+
+@pytest.mark.parametrize("first, due", [(False, [False, True, False, True, False, True]),
+                                        (True, [True, False, True, False, True, False])])
+def test_policy_delay_phase(first, due):
+    learner, _ = _learner("jad3", "pistonball_continuous", {**CONT, "policy_delay": 2, "policy_delay_first": first})
+    got = []
+    for k in range(1, 7):  # after critic update k
+        learner.n_critic_updates = k
+        got.append(learner.actor_update_due())
+    assert got == due
+
+
+@pytest.mark.parametrize("mode, at", [("zero", {0: 0.2, 500: 0.125, 1000: 0.05, 1500: 0.05}),
+                                      ("zero_plus_start", {0: 0.2, 750: 0.125, 1500: 0.05}),
+                                      ("after_start", {0: 0.2, 500: 0.2, 1000: 0.125, 1500: 0.05})])
+def test_sigma_schedule_origin(mode, at):
+    cfg = make_cfg("jad3", "pistonball_continuous",
+                   {**CONT, "sigma_anneal_time": 1000, "start_steps": 500, "sigma_schedule": mode})
+    sched = sigma_schedule(0.2, 0.05, cfg)
+    for t, sigma in at.items():
+        assert sched(t) == pytest.approx(sigma), t
+
+
+def test_time_penalty_on_the_terminating_step_is_a_choice():
+    """Same seed, same actions: the rewards agree on every step but the one that ends the
+    episode, where time_penalty_on_end adds the −0.25."""
+    envs = [PistonballEnv(n_pistons=5, time_penalty=-0.25, time_penalty_on_end=on) for on in (False, True)]
+    rng = np.random.default_rng(0)
+    for seed in range(20):
+        for e in envs:
+            e.reset(seed=seed)
+        done, diffs = False, []
+        while not done:
+            a = rng.integers(0, 2, 5)
+            (r0, t0, tr0, _), (r1, t1, tr1, _) = (e.step(a) for e in envs)
+            assert (t0, tr0) == (t1, tr1)
+            diffs.append(r1 - r0)
+            done = t0 or tr0
+        if t0:  # the ball reached the wall
+            assert diffs[:-1] == [0.0] * (len(diffs) - 1) and diffs[-1] == pytest.approx(-0.25)
+            return
+    pytest.fail("no episode terminated within 20 seeds")
+
+
+@pytest.mark.parametrize("schedule, rounds, want", [
+    ("round", [(1, False), (1, False), (1, True), (1, False)], [1, 1, 1, 1]),
+    ("episode", [(1, False), (1, False), (1, True), (1, False)], [0, 0, 3, 0]),
+])
+def test_update_schedule_saves_updates_until_an_episode_ends(schedule, rounds, want):
+    from decomarl.run import Experiment
+    cfg = make_cfg("jad3", "pistonball_continuous", {**CONT, "update_schedule": schedule})
+    exp = Experiment(cfg, RecordingLogger(), None)
+    try:
+        assert [exp.updates_earned(n, ended) for n, ended in rounds] == want
+        exp.runner.t_env = 0
+        late = make_cfg("jad3", "pistonball_continuous", {**CONT, "update_schedule": schedule, "learning_starts": 10})
+        exp.cfg = late
+        exp.loop.owed_updates = 0
+        assert exp.updates_earned(5, True) == 0  # before learning_starts: none, and none saved up
+        assert exp.loop.owed_updates == 0
+    finally:
+        exp.close()
+
+
+def test_test_seeding_first_runs_one_seeded_sequence():
+    each = make_cfg("qmix", "pistonball", {"test_nepisode": 4})
+    first = make_cfg("qmix", "pistonball", {"test_nepisode": 4, "test_seeding": "first"})
+    assert seeds_of(each) == [1_000_000, 1_000_001, 1_000_002, 1_000_003]
+    assert seeds_of(first) == [1_000_000, None, None, None]
+
+
+def test_test_seeding_first_runs_the_episodes_one_after_another_on_one_env():
+    """The parallel runner's test phase with test_seeding first equals one env reset with
+    test_seed once and then reset unseeded (the thesis's test loop); with test_seeding each,
+    the episodes after the first differ (other seeds)."""
+    from decomarl.registry import runners
+    from decomarl.runners.make_env import make_env
+    results, mac = {}, None
+    for seeding in ("first", "each"):
+        cfg = make_cfg("jad3", "pistonball_continuous", {**CONT, "test_nepisode": 4, "test_seeding": seeding})
+        r = runners.get("parallel")(cfg)
+        mac = mac or controllers.get(cfg.mac)(r.info, cfg)
+        r.setup(mac)
+        results[seeding] = r.run_tests()
+        r.close()
+    env, returns = make_env(cfg), []
+    for s in seeds_of(make_cfg("jad3", "pistonball_continuous", {**CONT, "test_nepisode": 4, "test_seeding": "first"})):
+        obs, _ = env.reset(seed=s)
+        total, done, steps = 0.0, False, 0
+        while not done:
+            with torch.no_grad():
+                a = mac(torch.from_numpy(obs).float().unsqueeze(0))[0].numpy()
+            r_, term, trunc, _ = env.step(a)
+            obs, total, steps = env.get_obs(), total + r_, steps + 1
+            done = term or trunc or steps >= env.get_env_info().episode_limit
+        returns.append(total)
+    env.close()
+    assert results["first"]["test_return_mean"] == pytest.approx(float(np.mean(returns)), abs=1e-4)  # float32 sums
+    assert results["each"]["test_return_mean"] != pytest.approx(results["first"]["test_return_mean"])
