@@ -150,3 +150,30 @@ def test_test_seeding_first_runs_the_episodes_one_after_another_on_one_env():
     env.close()
     assert results["first"]["test_return_mean"] == pytest.approx(float(np.mean(returns)), abs=1e-4)  # float32 sums
     assert results["each"]["test_return_mean"] != pytest.approx(results["first"]["test_return_mean"])
+
+
+@pytest.mark.parametrize("per_approx", [False, True])
+def test_critic_clip_per_approximation(per_approx):
+    """Approximation 1's gradient has norm 10 and approximation 2's 0.1; clip 1: one clip scales
+    both by 1/10, a clip per approximation brings the first to 1 and leaves the second alone."""
+    learner, _ = _learner("jad3", "pistonball_continuous",
+                          {**CONT, "critic_clip_per_approximation": per_approx, "critic_grad_norm_clip": 1.0})
+    w = learner.critic_weights
+    parts = w.copy_index(2)
+    assert parts.numel() == w.flat.numel() and int((parts == 0).sum()) == w.flat.numel() // 2
+    g = torch.where(parts == 0, 1.0, 0.01)
+    g[parts == 0] *= 10 / g[parts == 0].norm()
+    g[parts == 1] *= 0.1 / g[parts == 1].norm()
+    w.flat.grad.copy_(g)
+    if per_approx:
+        w.clip_grad_norm_per_part_(1.0, learner.critic_parts)
+        want = (1.0, 0.1)
+    else:
+        w.clip_grad_norm_(1.0)
+        total = (10 ** 2 + 0.1 ** 2) ** 0.5
+        want = (10 / total, 0.1 / total)
+    got = tuple(float(w.flat.grad[parts == j].norm()) for j in (0, 1))
+    assert got == pytest.approx(want, rel=1e-4)
+    # the per-approximation index follows the copy axis: the first copy of each critic layer is part 0
+    fc1 = learner.critic.fc1.weight
+    assert torch.equal(parts[:fc1.numel()].view_as(fc1)[:, 0, 0], torch.tensor([0, 1]))

@@ -46,15 +46,40 @@ class FlatParameters:
         return all(p.grad is not None and p.grad.untyped_storage().data_ptr() == base for p in self.leaves)
 
     def grad_step(self, optimiser: torch.optim.Optimizer, loss: torch.Tensor, clip: float,
-                  only_these: bool = False) -> float:
+                  only_these: bool = False, parts: torch.Tensor | None = None) -> float:
         """Backward, clip the gradient norm, step ``optimiser`` (built on ``[flat]``); returns the
         pre-clip norm. ``only_these``: gradients flow into these leaves alone (an actor step
-        through a critic leaves the critic's gradients untouched)."""
+        through a critic leaves the critic's gradients untouched). ``parts`` (``copy_index``):
+        clip each part's gradient norm on its own."""
         self.zero_grad()
         loss.backward(inputs=self.leaves if only_these else None)
-        norm = self.clip_grad_norm_(clip)
+        norm = self.clip_grad_norm_(clip) if parts is None else self.clip_grad_norm_per_part_(clip, parts)
         optimiser.step()
         return float(norm)
+
+    def copy_index(self, copies: int) -> torch.Tensor:
+        """For every entry of ``flat``, which of ``copies`` stacked approximations it belongs to:
+        each leaf's leading axis holds the copies one after another (copy-major, as the grouped
+        layers lay them out). A leaf without such an axis is a one-line error."""
+        parts = []
+        for p in self.leaves:
+            lead = p.shape[0] if p.dim() else 0
+            if lead == 0 or lead % copies:
+                raise ValueError(f"a parameter of shape {tuple(p.shape)} has no leading axis of {copies} copies: "
+                                 f"the gradient cannot be clipped per approximation")
+            rows = torch.arange(lead) // (lead // copies)
+            parts.append(rows.view(-1, *([1] * (p.dim() - 1))).expand_as(p).reshape(-1))
+        return torch.cat(parts)
+
+    @torch.no_grad()
+    def clip_grad_norm_per_part_(self, max_norm: float, parts: torch.Tensor) -> torch.Tensor:
+        """g_j ← g_j·min(1, max_norm / (‖g_j‖ + 1e-6)) for every part j of ``parts``; returns the
+        norm of the whole gradient before clipping."""
+        g = self.flat.grad
+        n = int(parts.max()) + 1
+        norms = torch.zeros(n, dtype=g.dtype).index_add_(0, parts, g * g).sqrt_()
+        g.mul_((max_norm / (norms + 1e-6)).clamp_(max=1.0)[parts])
+        return norms.pow(2).sum().sqrt()
 
     @torch.no_grad()
     def clip_grad_norm_(self, max_norm: float) -> torch.Tensor:

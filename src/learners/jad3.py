@@ -36,6 +36,9 @@ class JAD3Learner(ActorCriticLearner):
         """Settings JAD3 cannot run with (called by the config check, before a run starts)."""
         if cfg["actor_update"] == "joint" and not cfg["mixer"]:
             raise ValueError("actor_update: 'joint' needs a mixer (set mixer)")
+        if cfg.get("critic_clip_per_approximation") and cfg.get("critic") != "agent":
+            raise ValueError(f"critic_clip_per_approximation: needs the per-agent critic (critic: agent), "
+                             f"not '{cfg.get('critic')}'")
 
     def __init__(self, mac: Any, info: EnvInfo, cfg: Any) -> None:
         self.check_config(cfg)
@@ -43,6 +46,8 @@ class JAD3Learner(ActorCriticLearner):
         self.target_sigma = sigma_schedule(cfg.target_sigma_start, cfg.target_sigma_finish, cfg)
         self.generator = torch.Generator().manual_seed(int(cfg.seed) + 1)
         self.n_critic_updates = 0
+        # one clip over both critics and mixers (the thesis's code), or one per approximation
+        self.critic_parts = self.critic_weights.copy_index(self.n_approx) if cfg.critic_clip_per_approximation else None
 
     def target_noise(self, batch: TransitionBatch, t_env: int) -> torch.Tensor:
         """ξ ~ clip(N(0, σ_target,t), −c, c) for every target action."""
@@ -70,6 +75,10 @@ class JAD3Learner(ActorCriticLearner):
         if self.cfg.actor_update == "joint":
             q = self.mix(self.mixer, q, batch.state)  # (B, 2)
         return (q.min(dim=1).values if self.cfg.actor_min else q[:, 0]), z
+
+    def critic_step(self, loss: torch.Tensor) -> float:
+        return self.critic_weights.grad_step(self.critic_optimiser, loss, self.cfg.critic_grad_norm_clip,
+                                             parts=self.critic_parts)
 
     def actor_update_due(self) -> bool:
         """After critic update k (1, 2, ...): the actor and targets update at k = d, 2d, ... or, with

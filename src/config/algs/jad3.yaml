@@ -12,5 +12,6 @@ policy_delay_first: false    # bool | the actor + target updates come at critic 
 target_sigma_start: 0.2  # float [0, inf) | target policy smoothing noise, decayed over the σ steps
 target_sigma_finish: 0.05    # float [0, inf) | target noise at the end of the decay
 target_noise_clip: 1.0   # float [0, inf) | c: the target noise is clipped to [-c, c]
+critic_clip_per_approximation: false   # bool | clip each critic+mixer approximation's gradient norm on its own; false: one clip over both (the thesis's code)
 actor_grad_norm_clip: 500.0
 critic_grad_norm_clip: 500.0
