@@ -75,13 +75,21 @@ PISTONBALL = {
     "jad3": (2, 1500),
     "facmac": (2, 1500),
 }
+# The thesis's continuous-Pistonball defaults start learning after 1,000-2,500 uniform steps and
+# test every 1,000; these tiny budgets need updates from the first episode, one per step, lr 1e-3,
+# the one-layer mixer hypernetworks, no policy delay and the fixed test seeds.
+QUICK = {"start_steps": 0, "learning_starts": 0, "update_schedule": "round", "sigma_schedule": "zero",
+         "actor_lr": 1e-3, "critic_lr": 1e-3, "optimizer_epsilon": 1e-8, "actor_optimizer_epsilon": None,
+         "critic_optimizer_epsilon": None, "mixer_args.hypernet_layers": 1, "mixer_args.hypernet_embed": 64,
+         "test_seeding": "each", "test_seed": 1_000_000, "buffer_size": 100_000}
+QUICK_JAD3 = {"policy_delay": 1, "policy_delay_first": False}
 
 
 @pytest.mark.parametrize("alg", list(PISTONBALL))
 def test_learns_continuous_pistonball_5(alg):
     seed, t_max = PISTONBALL[alg]
     cfg = make_cfg(alg, "pistonball_continuous", {
-        **QUIET, "save_model": False, "seed": seed, "env_args.n_pistons": 5, "t_max": t_max,
+        **QUICK, **(QUICK_JAD3 if alg == "jad3" else {}), **QUIET, "save_model": False, "seed": seed, "env_args.n_pistons": 5, "t_max": t_max,
         "test_interval": 500, "log_interval": 10**6, "test_nepisode": 10, "batch_size_run": 1})
     rand = random_baseline(cfg)
     rand_best = max(r["test_return_mean"] for r in rand)

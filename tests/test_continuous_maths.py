@@ -209,7 +209,7 @@ def test_target_sigma_decays_linearly_start_to_finish(anneal):
     t_max = 1000
     steps = anneal or t_max  # 0: over the whole run
     cfg, mac, learner = build("jad3", {"target_sigma_start": 0.3, "target_sigma_finish": 0.05, "t_max": t_max,
-                                       "sigma_anneal_time": anneal})
+                                       "sigma_anneal_time": anneal, "sigma_schedule": "zero"})
     for t, frac in [(0, 0.0), (steps // 4, 0.25), (steps // 2, 0.5), (steps, 1.0), (5 * steps, 1.0)]:
         assert learner.target_sigma(t) == pytest.approx(0.3 + frac * (0.05 - 0.3))
     # the noise the target uses has that σ: π_targ ≡ 0, c large, std of the target actions ≈ σ_t
@@ -222,7 +222,7 @@ def test_target_sigma_decays_linearly_start_to_finish(anneal):
         _, a = learner.target_critic.calls[-1]
         assert a.std().item() == pytest.approx(learner.target_sigma(t), rel=0.05)
     cfg, mac, learner = build("jad3", {"target_sigma_start": 0.3, "target_sigma_finish": 0.05, "t_max": t_max,
-                                       "sigma_anneal_time": anneal})
+                                       "sigma_anneal_time": anneal, "sigma_schedule": "zero"})
     assert learner.train(make_batch(seed=5), steps // 2)["target_sigma"] == pytest.approx(0.175)
 
 
@@ -230,7 +230,7 @@ def test_target_sigma_decays_linearly_start_to_finish(anneal):
 @pytest.mark.parametrize("alg, delay", [("jad3", 1), ("jad3", 3), ("td3", 2)])
 def test_actor_and_targets_step_every_policy_delay_critic_updates(alg, delay):
     info = INFO3 if alg == "jad3" else EnvInfo(1, 3, 3, 10, "continuous", 3, (-1.0,) * 3, (1.0,) * 3)
-    cfg, mac, learner = build(alg, {"policy_delay": delay, "actor_hidden_dim": 16, "critic_hidden_dim": 16},
+    cfg, mac, learner = build(alg, {"policy_delay": delay, "policy_delay_first": False, "actor_hidden_dim": 16, "critic_hidden_dim": 16},
                               info=info)
     targets = [learner.target_mac, learner.target_critic] + ([learner.target_mixer] if learner.mixer else [])
     n = 3 * delay + 1

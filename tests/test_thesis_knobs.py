@@ -34,7 +34,8 @@ def _eps(optimiser: torch.optim.Optimizer) -> float:
 
 def test_adam_epsilon_per_optimiser_falls_back_to_optimizer_epsilon():
     jad3, _ = _learner("jad3", "pistonball_continuous",
-                       {**CONT, "optimizer_epsilon": 1e-6, "actor_optimizer_epsilon": 0.01})
+                       {**CONT, "optimizer_epsilon": 1e-6, "actor_optimizer_epsilon": 0.01,
+                        "critic_optimizer_epsilon": None})
     assert (_eps(jad3.actor_optimiser), _eps(jad3.critic_optimiser)) == (0.01, 1e-6)
     plain, _ = _learner("facmac", "pistonball_continuous", CONT)
     assert (_eps(plain.actor_optimiser), _eps(plain.critic_optimiser)) == (1e-8, 1e-8)  # PyTorch's default
@@ -101,7 +102,7 @@ def test_time_penalty_on_the_terminating_step_is_a_choice():
 ])
 def test_update_schedule_saves_updates_until_an_episode_ends(schedule, rounds, want):
     from decomarl.run import Experiment
-    cfg = make_cfg("jad3", "pistonball_continuous", {**CONT, "update_schedule": schedule})
+    cfg = make_cfg("jad3", "pistonball_continuous", {**CONT, "update_schedule": schedule, "learning_starts": 0})
     exp = Experiment(cfg, RecordingLogger(), None)
     try:
         assert [exp.updates_earned(n, ended) for n, ended in rounds] == want
@@ -177,3 +178,10 @@ def test_critic_clip_per_approximation(per_approx):
     # the per-approximation index follows the copy axis: the first copy of each critic layer is part 0
     fc1 = learner.critic.fc1.weight
     assert torch.equal(parts[:fc1.numel()].view_as(fc1)[:, 0, 0], torch.tensor([0, 1]))
+
+
+def test_test_seed_null_starts_from_the_run_seed():
+    cfg = make_cfg("qmix", "pistonball", {"test_nepisode": 3, "test_seed": None, "seed": 7})
+    assert seeds_of(cfg) == [7, 8, 9]
+    first = make_cfg("qmix", "pistonball", {"test_nepisode": 3, "test_seed": None, "seed": 7, "test_seeding": "first"})
+    assert seeds_of(first) == [7, None, None]

@@ -39,7 +39,7 @@ Actions, the choices made here:
 """
 from __future__ import annotations
 
-import os
+import sys
 from typing import Any, Mapping, Sequence
 
 import gymnasium
@@ -47,6 +47,7 @@ import numpy as np
 
 from ..registry import envs
 from .base import EnvInfo, MultiAgentEnv, check_env_args, generator_state, set_generator_state
+from .headless import pygame_frame, rgb_frame, use_offscreen_gl
 
 
 def _line(e: BaseException) -> str:
@@ -276,10 +277,17 @@ class GymSplitEnv(MultiAgentEnv):
 
     # ------------------------------------------------------------------ misc
     def render(self) -> np.ndarray:
+        """The env's ``render()`` as an RGB frame (needs ``render_mode='rgb_array'``): a MuJoCo env
+        through the off-screen GL back end ``headless.use_offscreen_gl`` chooses, any other (e.g.
+        classic control's pygame drawing) with ``SDL_VIDEODRIVER=dummy``."""
         if self.render_mode is None:
             raise RuntimeError("gym_split: built without a render mode; set env_args.render_mode=rgb_array")
-        os.environ.setdefault("MUJOCO_GL", "egl")  # MuJoCo envs: headless GL (see mamujoco.render)
-        return np.asarray(self._env.render(), dtype=np.uint8)
+        who = f"gym_split {self.id}"
+        mujoco_env = sys.modules.get("gymnasium.envs.mujoco.mujoco_env")  # imported iff a MuJoCo env was made
+        if mujoco_env is not None and isinstance(self._env.unwrapped, mujoco_env.MujocoEnv):
+            use_offscreen_gl()
+            return rgb_frame(self._env.render(), who)
+        return pygame_frame(self._env.render, who)
 
     def rng_state(self) -> dict:
         return {"np_random": generator_state(self._env.unwrapped.np_random)}

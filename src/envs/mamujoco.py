@@ -29,6 +29,7 @@ import numpy as np
 
 from ..registry import envs
 from .base import EnvInfo, MultiAgentEnv, check_env_args, generator_state, set_generator_state
+from .headless import rgb_frame, use_offscreen_gl
 
 # Scenarios whose base env the library makes with gymnasium.make(f"{scenario}-v5")
 _GYM_SCENARIOS = ("Ant", "HalfCheetah", "Hopper", "HumanoidStandup", "Humanoid", "Reacher", "Swimmer",
@@ -272,14 +273,13 @@ class MaMuJoCoEnv(MultiAgentEnv):
 
     # ------------------------------------------------------------------ misc
     def render(self) -> np.ndarray:
-        """An RGB frame; the GL context is created on the first call (MUJOCO_GL defaults to egl)."""
+        """An RGB frame (480 x 480 by default). The base env is made with ``render_mode='rgb_array'``,
+        but MuJoCo's GL context is only created here, on the first call, with the off-screen back end
+        ``headless.use_offscreen_gl`` chooses (EGL, else OSMesa; without one, ``RenderUnavailable``)."""
         if not self._gl_checked:
-            # without MUJOCO_GL, gymnasium tries glfw first, which on a headless box leaves
-            # PyOpenGL on the wrong platform; egl works headless (osmesa is the other option)
-            os.environ.setdefault("MUJOCO_GL", "egl")
+            use_offscreen_gl()
             self._gl_checked = True
-        frame = self._base.render()
-        return np.asarray(frame, dtype=np.uint8)
+        return rgb_frame(self._base.render(), f"mamujoco {self.scenario}")
 
     def rng_state(self) -> dict:
         """The base MuJoCo env's generator (its reset noise); ``np_random`` reaches it through the wrappers."""

@@ -53,6 +53,7 @@ import numpy as np
 
 from ..registry import envs
 from .base import EnvInfo, MultiAgentEnv, check_env_args, generator_state, set_generator_state
+from .headless import pygame_frame
 
 REWARDS = ("sum", "mean")
 DEFAULT_ENV = "pettingzoo.sisl.multiwalker_v10"
@@ -386,9 +387,11 @@ class PettingZooEnv(MultiAgentEnv):
 
     # ------------------------------------------------------------------ misc
     def render(self) -> np.ndarray:
+        """The env's ``render()`` as an RGB frame (needs ``render_mode='rgb_array'``), pygame drawing
+        with ``SDL_VIDEODRIVER=dummy``."""
         if self.render_mode is None:
             raise RuntimeError("pettingzoo: built without a render mode; set env_args.render_mode=rgb_array")
-        return np.asarray(self._par.render(), dtype=np.uint8)
+        return pygame_frame(self._par.render, f"pettingzoo {self.name}")
 
     def rng_state(self) -> dict:
         gens, seeds = find_generators(self._par, self._rng_packages)

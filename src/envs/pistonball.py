@@ -12,6 +12,7 @@ import numpy as np
 
 from ..registry import envs
 from .base import EnvInfo, MultiAgentEnv, generator_state, set_generator_state
+from .headless import pygame_frame
 
 OBS_FLAGS = 4  # over me, over left neighbour, over right neighbour, ball bottom above my top
 
@@ -46,7 +47,7 @@ class PistonballEnv(MultiAgentEnv):
     def __init__(self, n_pistons: int = 15, time_penalty: float = -0.25, continuous: bool = False,
                  n_actions: int = 2, max_cycles: int = 125, random_drop: bool = True,
                  random_rotate: bool = True, ball_mass: float = 0.75, ball_friction: float = 0.3,
-                 ball_elasticity: float = 1.5) -> None:
+                 ball_elasticity: float = 1.5, time_penalty_on_end: bool = False) -> None:
         from pettingzoo.butterfly.pistonball import pistonball
 
         if not continuous and n_actions not in (2, 3):
@@ -60,6 +61,9 @@ class PistonballEnv(MultiAgentEnv):
             render_mode=None)
         self.n_agents = int(n_pistons)
         self.max_cycles = int(max_cycles)
+        # PettingZoo (and the thesis's copy of it) leaves the time penalty out of the step that
+        # gets the ball to the wall; True adds it there too
+        self.end_penalty = float(time_penalty) if time_penalty_on_end else 0.0
         u = self._raw
         self._piston_left = u.wall_width + u.piston_width * np.arange(self.n_agents, dtype=np.float64)
         # discrete choice -> raw pistonball action (0 down, 1 stay, 2 up)
@@ -90,8 +94,8 @@ class PistonballEnv(MultiAgentEnv):
         for a in acts:  # one AEC step per piston per cycle, as PettingZoo's parallel wrapper
             u.step(a)
         self._observe()
-        reward = float(u.rewards[u.agents[0]])
         terminated = bool(u.terminate)
+        reward = float(u.rewards[u.agents[0]]) + (self.end_penalty if terminated else 0.0)
         truncated = bool(u.truncate) and not terminated
         return reward, terminated, truncated, {}
 
@@ -112,10 +116,12 @@ class PistonballEnv(MultiAgentEnv):
                        **entities)
 
     def render(self) -> np.ndarray:
+        """The current state as pygame draws it, (560, 80 + 40 * n_pistons, 3) uint8. The raw env is
+        built without a render mode, so training never draws; this switches it on for one frame."""
         u = self._raw
-        u.render_mode = "rgb_array"  # draw only on demand; training never renders
+        u.render_mode = "rgb_array"
         try:
-            return u.render()
+            return pygame_frame(u.render, "pistonball")
         finally:
             u.render_mode = None
 

@@ -14,10 +14,11 @@ from .make_env import make_env
 
 def test_seeds(cfg: Any) -> list[int | None]:
     """The seeds of one test phase's episodes, the same at every test of every run:
-    ``test_seeding: each``: test_seed + i for episode i; ``first``: test_seed for the first, None
+    ``test_seeding: each``: test_seed + i for episode i (test_seed null: the run's seed); ``first``: test_seed for the first, None
     (continue the env's generator) for the rest, the episodes then run one after another on one
     env (the thesis's code)."""
-    n, seed = int(cfg.test_nepisode), int(cfg.test_seed)
+    n = int(cfg.test_nepisode)
+    seed = int(cfg.seed if cfg.get("test_seed") is None else cfg.test_seed)
     if cfg.get("test_seeding", "each") == "first":
         return [seed] + [None] * (n - 1)
     return [seed + i for i in range(n)]

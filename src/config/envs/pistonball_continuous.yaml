@@ -12,7 +12,13 @@ env_args:                 # dict | passed to the env adapter
   ball_mass: 0.75         # float (0, inf) | ball mass
   ball_friction: 0.3      # float [0, inf) | ball friction
   ball_elasticity: 1.5    # float [0, inf) | ball elasticity
+# As every continuous-Pistonball run of the thesis (its saved configurations, docs/thesis_configs.md
+# §3): all updates after each finished episode, tests of 25 episodes every 1,000 steps on the
+# run's own seed, only the first test episode seeded.
 t_max: 100000
-test_interval: 5000
-log_interval: 5000
+test_interval: 1000
+log_interval: 1000
+test_seed: null
+test_seeding: first
+update_schedule: episode
 buffer_size: 100000
