@@ -156,13 +156,24 @@ def set_nested(cfg: dict[str, Any], dotted: str, value: Any) -> None:
 SEED = KeySpec("seed", "int", range=Range(0, 2 ** 32 - 1, False, False), doc="Sacred's run seed")
 
 
+def bracket_lists(alg: str, env: str, overrides: Mapping[str, Any]) -> dict[str, Any]:
+    """Overrides with each ``strs`` value given as ``[a,b]`` on the command line (which Sacred's
+    parser keeps as the string "[a,b]") turned into the list ``["a", "b"]``."""
+    sch, out = schema(alg, env), dict(overrides)
+    for k, v in overrides.items():
+        spec = sch.specs.get(k)
+        if spec is not None and spec.type == "strs" and isinstance(v, str) and v.startswith("[") and v.endswith("]"):
+            out[k] = [x.strip().strip("'\"") for x in v[1:-1].split(",") if x.strip()]
+    return out
+
+
 def build_config(alg: str, env: str, overrides: Mapping[str, Any] | None = None) -> dict[str, Any]:
     """The merged config dict, every key checked against its spec (type and range); overrides
     may use dotted keys. Sacred adds ``seed`` (random unless given)."""
     sch = schema(alg, env)
     cfg = load_layers(alg, env)
     nested: dict[str, Any] = {}
-    for k, v in (overrides or {}).items():
+    for k, v in bracket_lists(alg, env, overrides or {}).items():
         if k == "seed":
             _check(SEED, v)
             continue

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import os
 import sys
-from typing import Any
+from typing import Any, Callable
 
 import warnings
 
@@ -23,7 +23,7 @@ from sacred import SETTINGS, Experiment  # noqa: E402
 from sacred.arg_parser import get_config_updates
 from sacred.utils import SacredError, apply_backspaces_and_linefeeds, ensure_wellformed_argv, format_sacred_error
 
-from decomarl.config_loader import ConfigError, build_config, layer_paths, load_layers
+from decomarl.config_loader import ConfigError, bracket_lists, build_config, layer_paths, load_layers
 from decomarl.config_view import FrozenConfig
 from decomarl.errors import RunError, RunInterrupted
 from decomarl.registry import RegistryError, load_components
@@ -114,13 +114,15 @@ def make_experiment(alg: str, env: str, layers: dict[str, Any]) -> Experiment:
     return ex
 
 
-def run_sacred(ex: Experiment, argv: list[str]) -> int:
+def run_sacred(ex: Experiment, argv: list[str], normalise: Callable[[dict], dict] = dict) -> int:
     """Sacred's ``run_commandline`` with one-line errors: a ``RunError`` prints its message (the
-    traceback is in run.json), an interrupt its signal; anything else is a bug and shows its traceback."""
+    traceback is in run.json), an interrupt its signal; anything else is a bug and shows its traceback.
+    ``normalise``: applied to the parsed ``with`` updates (``[a,b]`` lists, as the config check read them)."""
     argv = ensure_wellformed_argv(argv)
     short_usage, _, internal_usage = ex.get_usage()
     args = docopt(internal_usage, [str(a) for a in argv[1:]], default_help=False)
     config_updates, named_configs = get_config_updates(args["UPDATE"])
+    config_updates = normalise(config_updates)
     try:
         run = ex.run(args.get("COMMAND") or ex.default_command, config_updates, named_configs, info={},
                      meta_info={}, options=args)
@@ -150,7 +152,7 @@ def main(argv: list[str]) -> int:
         return 2
     ex = make_experiment(alg, env, layers)
     ex.observers.extend(observers)
-    return run_sacred(ex, [argv[0], *rest])
+    return run_sacred(ex, [argv[0], *rest], normalise=lambda u: bracket_lists(alg, env, u))
 
 
 if __name__ == "__main__":

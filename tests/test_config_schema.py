@@ -126,3 +126,13 @@ def test_generated_key_tables_are_current(capsys):
 def test_keyspec_describe_round_trips():
     spec = KeySpec("x", "int", nullable=True, range=Range(0, math.inf, False, True))
     assert parse_spec(f"{spec.describe()} | doc", "x").describe() == spec.describe()
+
+
+def test_bracketed_names_on_the_command_line_become_lists():
+    """``with observers=[file,sql]`` reaches the config as the string "[file,sql]" (Sacred's parser
+    keeps what is not a Python literal): a ``strs`` key gets the list, other keys keep the string."""
+    from decomarl.config_loader import bracket_lists, build_config
+    cfg = build_config("qmix", "pistonball", {"observers": "[file, sql]", "sql_url": "sqlite:///x.db"})
+    assert cfg["observers"] == ["file", "sql"]
+    assert bracket_lists("qmix", "pistonball", {"plugins": "['a.b']", "sql_url": "[x]"}) == \
+        {"plugins": ["a.b"], "sql_url": "[x]"}
