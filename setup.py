@@ -4,6 +4,17 @@ from setuptools import find_packages, setup
 # every folder of src/ with an __init__.py, so that a new subpackage cannot be left out
 PACKAGES = ["decomarl"] + [f"decomarl.{p}" for p in find_packages("src")]
 
+EXTRAS = {
+    "plots": ["matplotlib>=3.7"],  # python -m decomarl.plot
+    "render": ["imageio>=2.28"],  # python -m decomarl.render (GIFs)
+    "sql": ["SQLAlchemy>=2.0", "psycopg2-binary"],  # observers=[file,sql]
+    "mongo": ["pymongo"],  # observers=[file,mongo]
+    "slurm": ["submitit>=1.5"],  # python -m decomarl.sweep --backend slurm
+    "ray": ["ray[default]>=2.9"],  # python -m decomarl.sweep --backend ray
+}
+# the tests exercise every extra (and mongomock stands in for a MongoDB server)
+EXTRAS["test"] = ["pytest", "mongomock", *sorted({dep for deps in EXTRAS.values() for dep in deps})]
+
 setup(
     name="decomarl",
     version="0.1.0",
@@ -25,5 +36,5 @@ setup(
         "tensorboard",
         "tqdm",
     ],
-    extras_require={"test": ["pytest"], "plot": ["matplotlib", "imageio"]},
+    extras_require=EXTRAS,
 )

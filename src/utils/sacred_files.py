@@ -36,7 +36,9 @@ class DurableFileStorageObserver(FileStorageObserver):
 
     def started_event(self, ex_info: Any, command: str, host_info: Any, start_time: Any, config: Any,
                       meta_info: Any, _id: Any) -> Any:
-        run_id = super().started_event(ex_info, command, host_info, start_time, config, meta_info,
+        # a copy: Sacred's file observer replaces ex_info["sources"] by its own copies' paths, which
+        # the observers after it (sql, mongo) would then read as the sources' digests
+        run_id = super().started_event(dict(ex_info), command, host_info, start_time, config, meta_info,
                                        os.path.basename(self.resume_dir) if self.resume_dir else _id)
         if self.resume_dir:
             prev = self.previous
