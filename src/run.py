@@ -30,6 +30,7 @@ from .utils.checkpoint import (check_fits, check_meta, generators, global_rng_st
 from .utils.allocator import keep_freed_memory
 from .utils.logging import Logger, mean_stats
 from .utils.sacred_files import trim_metrics
+from .utils.transfer import transfer_weights
 
 
 def set_seed(seed: int) -> None:
@@ -52,6 +53,7 @@ class LoopState:
     window_env: int = 0  # t_env and update count where the open log window began
     window_updates: int = 0
     pending_updates: int = 0  # updates still owed to the round just collected
+    owed_updates: int = 0  # update_schedule=episode: updates earned since the last episode ended
     n_updates: int = 0
 
 
@@ -174,6 +176,8 @@ class Experiment:
                     self.console.info(f"dropped {dropped} metric points logged after t_env {self.runner.t_env}")
         elif cfg.checkpoint_path:
             self.load(cfg.checkpoint_path, int(cfg.load_step), resume=not cfg.evaluate)
+        elif cfg.transfer_from:  # agent weights of a run with any agent count; the rest stays fresh
+            self.console.info(transfer_weights(self.learner, cfg, self.info, warn=self.console.warning))
         if cfg.evaluate:
             stats = self.test()
             self.logger.print_recent(self.runner.t_env)
@@ -205,10 +209,7 @@ class Experiment:
             loop.returns += rets
             self.buffer.insert(data)
             loop.new_data += runner.t_env - t_before
-            # default: one mini-batch per new sample (episode or transition), the thesis's rule
-            loop.pending_updates = int(cfg.updates_per_round) or data.n_samples
-            if runner.t_env < cfg.learning_starts:
-                loop.pending_updates = 0
+            loop.pending_updates = self.updates_earned(data.n_samples, ended=bool(rets))
             self.finish_round()
             bar.update(min(runner.t_env, int(cfg.t_max)) - bar.n)
         bar.close()
@@ -220,6 +221,17 @@ class Experiment:
         self.console.info(f"finished: {runner.t_env - t0_env} env steps, {self.n_updates - t0_upd} updates "
                           f"in {wall:.1f} s; best test return {loop.best_test:.2f}")
         return {**final, "best_test_return_mean": loop.best_test, "wall_clock_s": wall, "t_env": runner.t_env}
+
+    def updates_earned(self, n_samples: int, ended: bool) -> int:
+        """Updates to do after a round of ``n_samples`` new samples (episodes or transitions): one
+        per sample (or ``updates_per_round``); with ``update_schedule: episode`` they are saved up
+        and done when an episode ends (the thesis's code); none before ``learning_starts``."""
+        cfg, loop = self.cfg, self.loop
+        n = int(cfg.updates_per_round) or n_samples
+        if cfg.update_schedule == "episode":
+            loop.owed_updates += n
+            n, loop.owed_updates = (loop.owed_updates, 0) if ended else (0, loop.owed_updates)
+        return 0 if self.runner.t_env < cfg.learning_starts else n
 
     def finish_round(self) -> None:
         """The round's updates, then a test, a log line and a checkpoint when each is due."""

@@ -17,6 +17,7 @@ from .modules.grouping import AgentGroups
 from .registry import agents, controllers, envs, learners, mixers, runners
 from .runners.make_env import make_env
 from .utils.checkpoint import check_fits, check_meta, load_checkpoint, run_meta
+from .utils.transfer import declared, read_source, transfer_state
 
 
 def validate(cfg: Mapping[str, Any], alg_name: str = "") -> None:
@@ -59,16 +60,22 @@ def validate(cfg: Mapping[str, Any], alg_name: str = "") -> None:
         check_checkpoint(frozen, info, str(cfg["resume"]), 0, "resume")
     elif cfg.get("checkpoint_path"):
         check_checkpoint(frozen, info, str(cfg["checkpoint_path"]), int(cfg.get("load_step", 0)), "checkpoint_path")
+    elif cfg.get("transfer_from"):
+        check_transfer(frozen, info, str(cfg["transfer_from"]), int(cfg.get("load_step", 0)))
 
 
 def _related_keys(cfg: Mapping[str, Any]) -> None:
     if cfg["buffer_size"] < cfg["batch_size"]:
         raise ConfigError(f"buffer_size: {cfg['buffer_size']} is smaller than batch_size {cfg['batch_size']}: "
                           f"the learner could never sample a batch")
-    if cfg.get("evaluate") and not cfg.get("checkpoint_path"):
-        raise ConfigError("evaluate: True needs checkpoint_path (a run dir or checkpoint file to evaluate)")
+    if cfg.get("evaluate") and not (cfg.get("checkpoint_path") or cfg.get("transfer_from")):
+        raise ConfigError("evaluate: True needs checkpoint_path or transfer_from (a run dir or checkpoint file "
+                          "to evaluate)")
+    if cfg.get("transfer_from") and cfg.get("checkpoint_path"):
+        raise ConfigError("transfer_from: starts a run from another run's agent weights; leave checkpoint_path "
+                          "unset (it loads a checkpoint of this very config)")
     if cfg.get("resume"):
-        for other in ("checkpoint_path", "evaluate"):
+        for other in ("checkpoint_path", "evaluate", "transfer_from"):
             if cfg.get(other):
                 raise ConfigError(f"resume: continues a run from its own latest checkpoint; leave {other} unset")
 
@@ -132,6 +139,19 @@ def check_checkpoint(cfg: FrozenConfig, info: EnvInfo, source: str, load_step: i
         raise ConfigError(str(e).replace("checkpoint_path=", f"{key}=")) from None
     except CheckpointError as e:
         raise ConfigError(f"{key}: {e}") from None
+
+
+def check_transfer(cfg: FrozenConfig, info: EnvInfo, source: str, load_step: int) -> None:
+    """``transfer_from``: this learner declares weights that transfer, the checkpoint is readable,
+    of this learner and env, and its agent weights fit the networks this config builds."""
+    cfg = FrozenConfig({"seed": 0, **cfg.to_dict()})  # Sacred adds the seed later; shapes do not depend on it
+    try:
+        declared(learners.get(cfg.learner), cfg.learner)
+        path, ckpt = read_source(source, load_step, warn=_warn)
+        learner = learners.get(cfg.learner)(controllers.get(cfg.mac)(info, cfg), info, cfg)
+        transfer_state(path, ckpt, learner, cfg, info)
+    except CheckpointError as e:
+        raise ConfigError(str(e)) from None
 
 
 def _warn(msg: str) -> None:

@@ -30,9 +30,10 @@ save_model_interval: 50000    # int [1, inf) | env steps between checkpoints
 save_buffer: true        # bool | checkpoints hold the replay buffer (needed for a bit-exact resume; large on MuJoCo)
 checkpoint_path: ""      # str | a run dir (or its models/ dir, or a checkpoint.pt) to load from
 load_step: 0             # int [0, inf) | 0: latest; else the saved step closest to this
-evaluate: false          # bool | with checkpoint_path: only run the test episodes
+evaluate: false          # bool | with checkpoint_path or transfer_from: only run the test episodes
 resume: ""               # str | a run dir to continue in place: its latest checkpoint, the same run record (metrics and cout.txt go on)
-transfer_from: ""        # str | a run dir or checkpoint whose agent (actor and critic) weights start this run; the agent count may differ
+transfer_from: ""        # str | a run dir (or its models/ dir, or a checkpoint.pt; load_step picks the step) whose agent weights (agent network; actors and per-agent critics) start this run with a fresh mixer and optimisers at t_env 0; the agent count may differ
+transfer_targets: online # {online, source} | with transfer_from, target networks start as copies of the loaded online ones (the thesis) or load the source's targets
 
 # --- learning (common) ---
 gamma: 0.99              # float [0, 1] | discount factor

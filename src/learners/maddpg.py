@@ -28,6 +28,8 @@ def own_action_joint(buffer_actions: torch.Tensor, policy_actions: torch.Tensor)
 
 @learners.register("maddpg")
 class MADDPGLearner(ActorCriticLearner):
+    transferable = {"mac": "actor_groups", "target_mac": "actor_groups"}  # the central critic reads all N actions
+
     def build_critic(self, mac: Any, info: EnvInfo, cfg: Any) -> tuple[nn.Module, None]:
         """One central critic Q(s, u_1..u_N); no mixer."""
         return critics.get(cfg.critic)(info.state_shape, info.n_agents * info.n_actions,
