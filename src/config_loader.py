@@ -156,15 +156,25 @@ def set_nested(cfg: dict[str, Any], dotted: str, value: Any) -> None:
 SEED = KeySpec("seed", "int", range=Range(0, 2 ** 32 - 1, False, False), doc="Sacred's run seed")
 
 
-def bracket_lists(alg: str, env: str, overrides: Mapping[str, Any]) -> dict[str, Any]:
-    """Overrides with each ``strs`` value given as ``[a,b]`` on the command line (which Sacred's
-    parser keeps as the string "[a,b]") turned into the list ``["a", "b"]``."""
-    sch, out = schema(alg, env), dict(overrides)
-    for k, v in overrides.items():
-        spec = sch.specs.get(k)
-        if spec is not None and spec.type == "strs" and isinstance(v, str) and v.startswith("[") and v.endswith("]"):
-            out[k] = [x.strip().strip("'\"") for x in v[1:-1].split(",") if x.strip()]
-    return out
+def command_line_values(alg: str, env: str, overrides: Mapping[str, Any]) -> dict[str, Any]:
+    """Overrides (flat dotted keys or nested) with what Sacred's parser leaves as strings read as the
+    key's type says: a ``strs`` value written ``[a,b]`` becomes ``["a", "b"]``, a ``bool`` written
+    ``true`` / ``false`` (any case) becomes True / False."""
+    sch = schema(alg, env)
+
+    def fix(key: str, v: Any) -> Any:
+        if isinstance(v, Mapping) and v:
+            return {k: fix(f"{key}.{k}", x) for k, x in v.items()}
+        spec = sch.specs.get(key)
+        if spec is None or not isinstance(v, str):
+            return v
+        if spec.type == "strs" and v.startswith("[") and v.endswith("]"):
+            return [x.strip().strip("'\"") for x in v[1:-1].split(",") if x.strip()]
+        if spec.type == "bool" and v.lower() in ("true", "false"):
+            return v.lower() == "true"
+        return v
+
+    return {k: fix(k, v) for k, v in overrides.items()}
 
 
 def build_config(alg: str, env: str, overrides: Mapping[str, Any] | None = None) -> dict[str, Any]:
@@ -173,7 +183,7 @@ def build_config(alg: str, env: str, overrides: Mapping[str, Any] | None = None)
     sch = schema(alg, env)
     cfg = load_layers(alg, env)
     nested: dict[str, Any] = {}
-    for k, v in bracket_lists(alg, env, overrides or {}).items():
+    for k, v in command_line_values(alg, env, overrides or {}).items():
         if k == "seed":
             _check(SEED, v)
             continue

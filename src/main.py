@@ -23,7 +23,7 @@ from sacred import SETTINGS, Experiment  # noqa: E402
 from sacred.arg_parser import get_config_updates
 from sacred.utils import SacredError, apply_backspaces_and_linefeeds, ensure_wellformed_argv, format_sacred_error
 
-from decomarl.config_loader import ConfigError, bracket_lists, build_config, layer_paths, load_layers
+from decomarl.config_loader import ConfigError, command_line_values, build_config, layer_paths, load_layers
 from decomarl.config_view import FrozenConfig
 from decomarl.errors import RunError, RunInterrupted
 from decomarl.registry import RegistryError, load_components
@@ -152,7 +152,7 @@ def main(argv: list[str]) -> int:
         return 2
     ex = make_experiment(alg, env, layers)
     ex.observers.extend(observers)
-    return run_sacred(ex, [argv[0], *rest], normalise=lambda u: bracket_lists(alg, env, u))
+    return run_sacred(ex, [argv[0], *rest], normalise=lambda u: command_line_values(alg, env, u))
 
 
 if __name__ == "__main__":

@@ -128,11 +128,15 @@ def test_keyspec_describe_round_trips():
     assert parse_spec(f"{spec.describe()} | doc", "x").describe() == spec.describe()
 
 
-def test_bracketed_names_on_the_command_line_become_lists():
+def test_command_line_lists_and_bools_get_their_types():
     """``with observers=[file,sql]`` reaches the config as the string "[file,sql]" (Sacred's parser
     keeps what is not a Python literal): a ``strs`` key gets the list, other keys keep the string."""
-    from decomarl.config_loader import bracket_lists, build_config
+    from decomarl.config_loader import command_line_values, build_config
     cfg = build_config("qmix", "pistonball", {"observers": "[file, sql]", "sql_url": "sqlite:///x.db"})
     assert cfg["observers"] == ["file", "sql"]
-    assert bracket_lists("qmix", "pistonball", {"plugins": "['a.b']", "sql_url": "[x]"}) == \
+    assert command_line_values("qmix", "pistonball", {"plugins": "['a.b']", "sql_url": "[x]"}) == \
         {"plugins": ["a.b"], "sql_url": "[x]"}
+    # bools written in lower case, flat or nested as Sacred nests dotted updates
+    assert command_line_values("qmix", "pistonball", {"use_tqdm": "false", "env_args": {"random_drop": "True"},
+                                                      "env_args.random_rotate": "false"}) == \
+        {"use_tqdm": False, "env_args": {"random_drop": True}, "env_args.random_rotate": False}

@@ -60,6 +60,9 @@ class SingleAgentView(MultiAgentEnv):
         i, a = self.inner, np.asarray(actions)
         if i.discrete:
             return split_joint(int(a.reshape(-1)[0]), i.n_actions, i.n_agents)
+        split = getattr(self.env, "split_single_action", None)
+        if split is not None:  # an env whose single-agent action has its own order (ant_direction)
+            return split(a)
         return a.reshape(i.n_agents, i.n_actions)
 
     def reset(self, seed: int | None = None) -> tuple[np.ndarray, np.ndarray]:
