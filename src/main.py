@@ -10,6 +10,7 @@ run.json); SIGTERM / SIGINT end it with a checkpoint, status INTERRUPTED and exi
 from __future__ import annotations
 
 import os
+import signal
 import sys
 from typing import Any, Callable
 
@@ -124,6 +125,7 @@ def run_sacred(ex: Experiment, argv: list[str], normalise: Callable[[dict], dict
     config_updates, named_configs = get_config_updates(args["UPDATE"])
     config_updates = normalise(config_updates)
     try:
+        signal.signal(signal.SIGTERM, _stopped_early)  # run.py installs its checkpointing handler once training starts
         run = ex.run(args.get("COMMAND") or ex.default_command, config_updates, named_configs, info={},
                      meta_info={}, options=args)
     except RunError as e:
@@ -139,6 +141,12 @@ def run_sacred(ex: Experiment, argv: list[str], normalise: Callable[[dict], dict
         print(format_sacred_error(e, short_usage), file=sys.stderr)
         return 1
     return 0 if run is not None and run.status == "COMPLETED" else 1
+
+
+def _stopped_early(signum: int, frame: object) -> None:  # noqa: ARG001 - signal handler signature
+    """SIGTERM before training starts (a cluster job cancelled while the run sets up): the run ends
+    INTERRUPTED, with nothing to checkpoint yet, instead of dying with status RUNNING."""
+    raise RunInterrupted(f"stopped by {signal.Signals(signum).name} before training started; no checkpoint", signum)
 
 
 def main(argv: list[str]) -> int:

@@ -235,6 +235,20 @@ def test_sigterm_saves_a_checkpoint_and_ends_interrupted(tmp_path):
     assert max(metrics["loss"]["steps"]) <= int(step)
 
 
+def test_sigterm_while_the_run_sets_up_ends_interrupted_not_running(tmp_path):
+    """A cluster job cancelled right after its run record exists (envs and networks still being
+    built): status INTERRUPTED and exit 143, never a RUNNING record left behind."""
+    res = tmp_path / "res"
+    proc = start_main([*SMALL_QMIX, "t_max=100000", f"local_results_path={res}"], cwd=str(tmp_path))
+    _wait_for(lambda: any(os.path.exists(os.path.join(r, "run.json")) for r in sacred_run_dirs(str(res))), proc)
+    proc.send_signal(signal.SIGTERM)
+    _, stderr = proc.communicate(timeout=120)
+    assert proc.returncode == 128 + signal.SIGTERM, stderr[-2000:]
+    assert _one_line_error(stderr).startswith("decomarl: interrupted: stopped by SIGTERM"), stderr[-2000:]
+    (run,) = sacred_run_dirs(str(res))
+    assert read_run(run)["status"] == "INTERRUPTED"
+
+
 def test_kill_9_keeps_metrics_up_to_the_last_log_interval(tmp_path):
     res = tmp_path / "res"
     proc = start_main([*SMALL_QMIX, "t_max=100000", "test_interval=100000", "log_interval=200",

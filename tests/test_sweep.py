@@ -1,0 +1,190 @@
+"""decomarl.sweep and decomarl.experiment with the local backend: grid × seeds expansion, bad
+input before any run, a failing run listed with the one command that re-runs exactly it, a
+recipe whose second step starts from the first step's run dirs, and the shipped recipes."""
+from __future__ import annotations
+
+import glob
+import json
+import os
+import shlex
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from conftest import ROOT, read_run, sacred_run_dirs
+from decomarl.sweep import SweepError, expand, parse_grid
+from decomarl.sweep import main as sweep_main
+from decomarl.sweep.recipe import load_recipe
+from decomarl.sweep.slurm import parse_time
+
+TINY = ["env_args.n_pistons=3", "batch_size=2", "test_nepisode=2", "test_interval=300", "log_interval=300",
+        "use_tensorboard=False"]
+
+
+def _config(run_dir: str) -> dict:
+    return json.loads(Path(run_dir, "config.json").read_text())
+
+
+def _module(module: str, args: list[str], cwd) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", module, *args], cwd=str(cwd), capture_output=True, text=True,
+                          check=False, timeout=600)
+
+
+# --------------------------------------------------------------------------------- no runs
+def test_grid_times_seeds_is_the_cartesian_product_in_a_stable_order():
+    grid = parse_grid(["actor_update=individual,joint", "actor_groups=[[0],[1,2]],shared", "lr=1e-3"])
+    runs = expand("jad3", "pistonball_continuous", ["t_max=500"], grid, [3, 1])
+    assert len(runs) == 2 * 2 * 1 * 2
+    assert [r.id for r in runs] == [str(i) for i in range(1, 9)]
+    assert [(r.point, r.seed) for r in runs[:3]] == [
+        (("actor_update=individual", "actor_groups=[[0],[1,2]]", "lr=1e-3"), 3),
+        (("actor_update=individual", "actor_groups=[[0],[1,2]]", "lr=1e-3"), 1),
+        (("actor_update=individual", "actor_groups=shared", "lr=1e-3"), 3)]
+    assert runs[-1].point == ("actor_update=joint", "actor_groups=shared", "lr=1e-3") and runs[-1].seed == 1
+    assert runs[0].argv() == ["--config=jad3", "--env-config=pistonball_continuous", "with", "seed=3",
+                              "use_tqdm=False", "t_max=500", "actor_update=individual", "actor_groups=[[0],[1,2]]",
+                              "lr=1e-3"]
+    assert runs[0].argv(resume="/r/7")[-1] == "resume=/r/7"
+    assert len({r.point for r in runs}) == 4 and {r.seed for r in runs} == {1, 3}
+
+
+@pytest.mark.parametrize("grid, updates, seeds, needle", [
+    (["lr"], [], [1], "--grid lr: expected key=value1,value2"),
+    (["lr=1e-3,,5e-4"], [], [1], "--grid lr=1e-3,,5e-4: an empty value"),
+    (["lr=1", "lr=2"], [], [1], "--grid lr: given twice"),
+    (["lr=1,2"], ["lr=3"], [1], "lr: set both in 'with' and in --grid"),
+    ([], ["seed=3"], [1], "use --seeds"),
+    ([], [], [1, 1], "a seed is given twice"),
+])
+def test_bad_grids_and_overrides_name_the_problem(grid, updates, seeds, needle):
+    with pytest.raises(SweepError, match=needle.replace("[", r"\[")):
+        expand("qmix", "pistonball", updates, parse_grid(grid), seeds)
+
+
+@pytest.mark.parametrize("text, minutes", [("1", 1), ("90", 90), ("30:00", 30), ("1:30", 2), ("48:00:00", 2880),
+                                           ("2-00:00:00", 2880), ("1-12", 2160), ("0-00:00:30", 1)])
+def test_slurm_time_limits_in_minutes(text, minutes):
+    assert parse_time(text) == minutes
+
+
+def test_bad_input_is_one_line_before_any_run(tmp_path, capsys):
+    res = tmp_path / "res"
+    argv = ["--config=qmix", "--env-config=pistonball", "--seeds", "1", "--grid", "lr=0.001,fast",
+            "with", *TINY, f"local_results_path={res}"]
+    assert sweep_main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("decomarl.sweep: error: [2] qmix on pistonball, seed 1, lr=fast: lr") and "\n" not in err
+    assert not res.exists()  # nothing started, no log written
+    assert sweep_main(["--config=qmix", "--env-config=pistonball", "--seeds", "1", "--partition", "p"]) == 2
+    assert "--partition: an option of --backend slurm, not local" in capsys.readouterr().err
+    assert sweep_main(["--config=qmix", "--env-config=pistonball", "--seeds", "1", "--backend", "slurm"]) == 2
+    assert "--backend slurm needs --time" in capsys.readouterr().err
+    assert sweep_main(["--config=qmix", "--env-config=pistonball", "--seeds", "1", "--only", "2"]) == 2
+    assert "--only 2: no such run" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("recipe, needle", [
+    ({"steps": [{"name": "a", "config": "qmix", "env_config": "pistonball"}], "seed": [1]}, "unknown key 'seed'"),
+    ({"seeds": [1], "steps": [{"name": "a", "config": "qmix", "env_config": "pistonball",
+                               "with": {"transfer_from": "@b"}}]}, "with.transfer_from: @b is not an earlier step"),
+    ({"seeds": [1], "steps": [{"name": "a", "config": "qmix", "env_config": "pistonball", "grid": {"lr": [1, 2]}},
+                              {"name": "b", "config": "qmix", "env_config": "pistonball",
+                               "with": {"transfer_from": "@a"}}]}, "@a has a grid"),
+    ({"seeds": [1], "steps": [{"name": "a", "config": "qmix"}]}, r"steps\[0\]: env_config: required"),
+    ({"steps": [{"name": "a", "config": "qmix", "env_config": "pistonball"}]}, "seeds: expected a list of integers"),
+    ({"seeds": [1], "backend": {"slurm": {"partitions": "x"}},
+      "steps": [{"name": "a", "config": "qmix", "env_config": "pistonball"}]},
+     "backend.slurm: unknown key 'partitions'"),
+    ({"seeds": [1], "backend": {"slurm": {"time": 21600}},  # what YAML makes of an unquoted 6:00:00
+      "steps": [{"name": "a", "config": "qmix", "env_config": "pistonball"}]},
+     "backend.slurm.time: expected a string .quote a H:M:S time"),
+])
+def test_bad_recipes_name_file_and_key(tmp_path, recipe, needle):
+    path = tmp_path / "study.yaml"
+    path.write_text(json.dumps(recipe))  # JSON is YAML
+    with pytest.raises(SweepError, match=f"^{path}: .*{needle}"):
+        load_recipe(str(path))
+
+
+def test_shipped_recipes_pass_the_config_check():
+    """Every run of every recipe in experiments/ passes src/main.py's config check (a step that
+    starts from an earlier step's run dirs is checked without that key)."""
+    from decomarl.experiment import check_recipe
+
+    paths = sorted(glob.glob(os.path.join(ROOT, "experiments", "*.yaml")))
+    names = {os.path.basename(p) for p in paths}
+    assert {"pistonball_discrete.yaml", "pistonball_continuous.yaml", "swimmer_2x2.yaml", "swimmer_10x2.yaml",
+            "transfer_15_to_100.yaml"} <= names
+    for path in paths:
+        recipe = load_recipe(path)
+        check_recipe(recipe)
+        assert all(len(s.seeds) == 5 for s in recipe.steps), path
+    continuous = load_recipe(os.path.join(ROOT, "experiments", "pistonball_continuous.yaml"))
+    assert sorted(s.config for s in continuous.steps) == ["facmac", "iql_continuous", "jad3", "maddpg", "td3"]
+    assert len(continuous.step("jad3").runs()) == 10  # individual and joint × 5 seeds
+    transfer = load_recipe(os.path.join(ROOT, "experiments", "transfer_15_to_100.yaml"))
+    assert [[s.name for s in wave] for wave in transfer.levels()] == [["qmix_15"], ["evaluate_100", "finetune_100"]]
+
+
+# ------------------------------------------------------------------------------------ runs
+def test_a_failed_run_is_listed_with_the_command_that_reruns_exactly_it(tmp_path):
+    """lr=1e6 makes QMIX's loss non-finite at once (the run FAILS); lr=0.001 completes."""
+    res = tmp_path / "res"
+    args = ["--config=qmix", "--env-config=pistonball", "--seeds", "1", "--grid", "lr=1e6,0.001",
+            "--backend", "local", "--parallel", "2",
+            "with", *TINY, "t_max=300", "grad_norm_clip=1e9", f"local_results_path={res}"]
+    first = _module("decomarl.sweep", args, tmp_path)
+    assert first.returncode == 1, first.stdout[-3000:] + first.stderr[-3000:]
+    out = first.stdout
+    assert "decomarl.sweep: 1 of 2 runs did not complete:" in out
+    assert "  [1] qmix on pistonball, seed 1, lr=1e6: exit 1, FAILED, run dir " in out
+    assert "[2] qmix on pistonball, seed 1, lr=0.001: COMPLETED" in out
+    command = out.split("re-run exactly these:\n")[1].strip().splitlines()[0]
+    argv = shlex.split(command)
+    assert argv[:3] == [sys.executable, "-m", "decomarl.sweep"] and argv[argv.index("--only") + 1] == "1"
+    assert argv[argv.index("--only") + 2] == "with"
+    statuses = {_config(r)["lr"]: read_run(r)["status"]
+                for r in sacred_run_dirs(str(res))}
+    assert statuses == {1e6: "FAILED", 0.001: "COMPLETED"}
+
+    again = subprocess.run(argv, cwd=str(tmp_path), capture_output=True, text=True, check=False, timeout=600)
+    assert again.returncode == 1
+    assert "[1] qmix on pistonball, seed 1, lr=1e6: FAILED" in again.stdout and "[2]" not in again.stdout
+    runs = sacred_run_dirs(str(res))
+    assert len(runs) == 3 and _config(runs[-1])["lr"] == 1e6
+    assert again.stdout.split("re-run exactly these:\n")[1].strip() == command  # the same runs again
+    logs = sorted(os.listdir(res / "sweeps"))  # the re-run's log beside the first, never over it
+    failed_logs = [f for f in logs if f.endswith(("_lr=1e6_s1.log", "_lr=1e6_s1.log.1"))]
+    assert len(failed_logs) == 2 and failed_logs[1] == failed_logs[0] + ".1"
+
+
+def test_a_recipe_step_starts_from_the_run_dirs_of_an_earlier_step(tmp_path):
+    """Step ``evaluate`` (4 pistons) evaluates the agent weights of step ``train`` (3 pistons)
+    of the same seed; runs.json, summary.md and the figure are written to the output folder."""
+    recipe = tmp_path / "study.yaml"
+    recipe.write_text(json.dumps({
+        "description": "a two-step study", "seeds": [1, 2], "t_max": 300,
+        "with": {"env_args": {"n_pistons": 3}, "batch_size": 2, "test_nepisode": 2, "test_interval": 300,
+                 "log_interval": 300, "use_tensorboard": False},
+        "backend": {"local": {"parallel": 2}},
+        "plots": [{"metric": "test_return_mean", "group_by": ["env_args.n_pistons"]}],
+        "steps": [{"name": "train", "config": "qmix", "env_config": "pistonball"},
+                  {"name": "evaluate", "config": "qmix", "env_config": "pistonball",
+                   "with": {"env_args.n_pistons": 4, "transfer_from": "@train", "evaluate": True}}]}))
+    res, out = tmp_path / "res", tmp_path / "study"
+    proc = _module("decomarl.experiment", [str(recipe), "--seeds", "1", "--out", str(out),
+                                           "with", f"local_results_path={res}"], tmp_path)
+    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
+    manifest = json.loads((out / "runs.json").read_text())
+    assert sorted(manifest) == ["evaluate/1", "train/1"] and all(e["status"] == "COMPLETED" for e in manifest.values())
+    train, evaluate = manifest["train/1"]["run_dir"], manifest["evaluate/1"]["run_dir"]
+    config = _config(evaluate)
+    assert config["transfer_from"] == train and config["env_args"]["n_pistons"] == 4 and config["evaluate"]
+    assert "transferred " in Path(evaluate, "cout.txt").read_text()
+    summary = (out / "summary.md").read_text()
+    assert "## train: qmix on pistonball" in summary and "## evaluate: qmix on pistonball" in summary
+    assert f"| {train} | 1 |" in summary and f"| {evaluate} | 1 |" in summary
+    if "decomarl.plot is not installed" not in proc.stderr:
+        assert (out / "test_return_mean.png").stat().st_size > 0, proc.stderr
+    assert "decomarl.experiment: all 2 runs COMPLETED" in proc.stdout
