@@ -121,8 +121,9 @@ def test_shipped_recipes_pass_the_config_check():
         check_recipe(recipe)
         assert all(len(s.seeds) == 5 for s in recipe.steps), path
     continuous = load_recipe(os.path.join(ROOT, "experiments", "pistonball_continuous.yaml"))
-    assert sorted(s.config for s in continuous.steps) == ["facmac", "iql_continuous", "jad3", "maddpg", "td3"]
-    assert len(continuous.step("jad3").runs()) == 10  # individual and joint × 5 seeds
+    assert sorted(s.config for s in continuous.steps) == ["facmac", "iql_continuous", "jad3", "jad3", "maddpg", "td3"]
+    joint = continuous.step("jad3_joint").runs()  # the thesis's joint-update run clips its target noise at 0.5
+    assert len(joint) == 5 and all({"actor_update=joint", "target_noise_clip=0.5"} <= set(r.updates) for r in joint)
     transfer = load_recipe(os.path.join(ROOT, "experiments", "transfer_15_to_100.yaml"))
     assert [[s.name for s in wave] for wave in transfer.levels()] == [["qmix_15"], ["evaluate_100", "finetune_100"]]
 
