@@ -1,5 +1,6 @@
-"""DQN on the joint action: joint indices, the double-Q target, scale-only standardisation, the
-memory check and a short learning run on 5-piston Pistonball."""
+"""DQN on the joint action: joint indices, the double-Q target, scale-only standardisation (the
+return's scale from episode returns, which cannot feed back on itself), the returns-to-go the
+runner stores, the memory check and a short learning run on 5-piston Pistonball."""
 from __future__ import annotations
 
 import itertools
@@ -15,6 +16,7 @@ from decomarl.envs.base import EnvInfo
 from decomarl.envs.pistonball import PistonballEnv
 from decomarl.envs.single_agent_view import SingleAgentView, joint_index, joint_size, split_joint
 from decomarl.registry import controllers, learners
+from decomarl.runners.parallel_runner import ParallelRunner, returns_to_go
 from decomarl.utils.running_stats import RunningMeanStd
 
 from conftest import assert_completed, make_cfg, random_pistonball_return, run_main, sacred_run_dirs, train_in_process
@@ -55,7 +57,8 @@ def _batch(g: torch.Generator, B: int, S: int, A: int) -> TransitionBatch:
     return TransitionBatch(obs=torch.randn(B, 1, S, generator=g), state=torch.zeros(B, S),
                            actions=torch.randint(0, A, (B, 1), generator=g), reward=torch.randn(B, generator=g) * 3,
                            terminated=torch.tensor([0.0, 1.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0][:B]),
-                           next_obs=torch.randn(B, 1, S, generator=g), next_state=torch.zeros(B, S))
+                           next_obs=torch.randn(B, 1, S, generator=g), next_state=torch.zeros(B, S),
+                           return_to_go=torch.randn(B, generator=g) * 20 + 10)
 
 
 def test_double_q_target_by_hand():
@@ -92,11 +95,12 @@ def test_double_q_target_by_hand():
     torch.testing.assert_close(plain.targets(b), b.reward + 0.99 * (1 - b.terminated) * t2.max(-1).values)
 
 
-def test_standardised_target_by_hand():
-    """r̃ = r / σ_r; y = r̃ + γ (1 − terminated) σ_G · Q_targ(s', u*); ỹ = y / σ_G with σ_G the running
-    root mean square of y: no mean subtracted anywhere; the bootstrap uses σ_G from before the batch (1 on the first batch), ỹ the updated one."""
+def test_standardised_target_by_hand_from_targets():
+    """return_scale_from: targets. r̃ = r / σ_r; y = r̃ + γ (1 − terminated) σ_G · Q_targ(s', u*);
+    ỹ = y / σ_G with σ_G the running root mean square of y: no mean subtracted anywhere; the
+    bootstrap uses σ_G from before the batch (1 on the first batch), ỹ the updated one."""
     S, A, B = 3, 4, 8
-    learner = _learner(EnvInfo(1, S, S, 10, "discrete", A))
+    learner = _learner(EnvInfo(1, S, S, 10, "discrete", A), return_scale_from="targets")
     g = torch.Generator().manual_seed(1)
     r_stats, g_stats, sigma_g = RunningMeanStd(), RunningMeanStd(), 1.0
     for _ in range(2):
@@ -114,6 +118,95 @@ def test_standardised_target_by_hand():
         sigma_g = float(rms)
         assert float(learner.return_scale()) == pytest.approx(sigma_g)
     assert r_stats.mean.item() > 3 and abs(g_stats.mean.item()) > 1  # both means are far from 0
+
+
+def test_standardised_target_by_hand_from_episodes():
+    """return_scale_from: episodes (the default). σ_G = sqrt(E[G²]) / σ_r over the sampled
+    returns-to-go G (raw rewards; NaN entries, unknown returns, left out); the bootstrap uses σ_G
+    from before the batch, ỹ the updated one; no mean subtracted."""
+    S, A, B = 3, 4, 8
+    learner = _learner(EnvInfo(1, S, S, 10, "discrete", A))
+    assert learner.cfg.return_scale_from == "episodes"
+    g = torch.Generator().manual_seed(1)
+    rewards, returns = [], []
+    for i in range(3):
+        b = _batch(g, B, S, A)
+        b.reward = b.reward + 5.0
+        if i == 1:
+            b.return_to_go[:3] = float("nan")  # transitions whose return is not known
+        with torch.no_grad():
+            best = learner.mac.agent(b.next_obs[:, 0]).argmax(-1)
+            next_q = learner.target_agent(b.next_obs[:, 0])[torch.arange(B), best]
+        # sqrt(E[G²]) before this batch; before any return is known, the statistic's prior (mean 0, var 1)
+        rms_before = float(torch.cat(returns).pow(2).mean().sqrt()) if returns else 1.0
+        rewards.append(b.reward)
+        sigma_r = float(torch.cat(rewards).std(unbiased=False))
+        y = b.reward / sigma_r + 0.99 * (1 - b.terminated) * (rms_before / sigma_r) * next_q
+        returns.append(b.return_to_go[~torch.isnan(b.return_to_go)])
+        sigma_g = float(torch.cat(returns).pow(2).mean().sqrt()) / sigma_r
+        torch.testing.assert_close(learner.targets(b), y / sigma_g, rtol=1e-4, atol=1e-5)
+        assert float(learner.return_scale()) == pytest.approx(sigma_g, rel=1e-4)
+    assert float(torch.cat(returns).mean()) > 5  # the returns' mean is far from 0: a shift would show
+
+
+def test_the_return_scale_scales_the_targets_and_keeps_the_greedy_action():
+    """A learner with σ_G whose networks are the unstandardised learner's divided by σ_G gives
+    the same greedy actions and ỹ = y / σ_G: Q / σ_G is the same Q function in other units."""
+    S, A, B = 3, 6, 8
+    plain = _learner(EnvInfo(1, S, S, 10, "discrete", A), standardise_rewards=False, standardise_returns=False)
+    scaled = _learner(EnvInfo(1, S, S, 10, "discrete", A), standardise_rewards=False)
+    g = torch.Generator().manual_seed(4)
+    with torch.no_grad():
+        for p in plain.target_agent.parameters():
+            p.add_(torch.randn(p.shape, generator=g))
+    scaled.return_stats.update(torch.randn(64, generator=g) * 30 + 40)
+    sigma_before = float(scaled.return_scale())
+    assert sigma_before > 10
+    for dst, src in ((scaled.mac.agent, plain.mac.agent), (scaled.target_agent, plain.target_agent)):
+        dst.load_state_dict(src.state_dict())
+        with torch.no_grad():  # the output layer divided by σ_G: Q / σ_G
+            dst.fc3.weight.div_(sigma_before)
+            dst.fc3.bias.div_(sigma_before)
+    b = _batch(g, B, S, A)
+    obs = torch.randn(32, 1, S, generator=g)
+    assert torch.equal(scaled.mac.select_actions(obs, None, 0, test_mode=True),
+                       plain.mac.select_actions(obs, None, 0, test_mode=True))
+    y_scaled, y_plain = scaled.targets(b), plain.targets(b)
+    torch.testing.assert_close(y_scaled * scaled.return_scale(), y_plain, rtol=1e-5, atol=1e-5)
+
+
+def _constant_q(learner, value: float) -> None:
+    """Online and target networks output ``value`` for every state and joint action."""
+    with torch.no_grad():
+        for net in (learner.mac.agent, learner.target_agent):
+            net.fc3.weight.zero_()
+            net.fc3.bias.fill_(value)
+
+
+def test_the_episode_return_scale_does_not_feed_on_itself():
+    """A target network that overestimates: Q(s', u*) = 3 in the network's units, above 1 / γ.
+    With σ_G from the targets, y ≈ γ σ_G · 3 at every transition, so the n-th batch multiplies
+    σ_G² by about 1 + ((3γ)² − 1) / n: σ_G grows with every batch, without bound (a power of n).
+    σ_G from the episodes' returns stays at sqrt(E[G²]) / σ_r whatever the network outputs."""
+    S, A, B = 3, 4, 8
+    g = torch.Generator().manual_seed(6)
+    batches = [_batch(g, B, S, A) for _ in range(200)]
+    for b in batches:
+        b.terminated.zero_()
+    sigmas = {}
+    for source in ("targets", "episodes"):
+        learner = _learner(EnvInfo(1, S, S, 10, "discrete", A), return_scale_from=source)
+        _constant_q(learner, 3.0)
+        sigmas[source] = []
+        for b in batches:
+            learner.targets(b)
+            sigmas[source].append(float(learner.return_scale()))
+    old, new = sigmas["targets"], sigmas["episodes"]
+    assert all(b > a for a, b in zip(old[20:], old[21:])) and old[-1] > 100 * old[20], old[::20]
+    sigma_r = float(torch.cat([b.reward for b in batches]).std(unbiased=False))
+    rms_g = float(torch.cat([b.return_to_go for b in batches]).pow(2).mean().sqrt())
+    assert new[-1] == pytest.approx(rms_g / sigma_r, rel=1e-3)
+    assert max(new[20:]) < 1.1 * min(new[20:]), new[::20]
 
 
 def test_state_dict_round_trip_carries_the_running_statistics():
@@ -146,13 +239,65 @@ def test_discrete_transition_buffer_stores_one_index_per_agent():
     assert torch.equal(other.actions, buf.actions)
 
 
+def test_buffer_keeps_the_returns_to_go_and_marks_unknown_ones():
+    """Each transition's return-to-go goes in and out with its row; a chunk or a checkpoint
+    without them stores NaN (unknown), which the return scale leaves out."""
+    info = EnvInfo(1, 2, 2, 5, "discrete", 8)
+    n = 5
+    chunk = TransitionChunk(np.ones((n, 1, 2), np.float32), np.ones((n, 2), np.float32),
+                            np.arange(n).reshape(n, 1), np.arange(n, dtype=np.float32), np.zeros(n, np.float32),
+                            np.ones((n, 1, 2), np.float32), np.ones((n, 2), np.float32),
+                            return_to_go=np.arange(n, dtype=np.float32) * 10)
+    buf = DiscreteTransitionBuffer(info, capacity=8, seed=0)
+    buf.insert(chunk)
+    s = buf.sample(32)
+    torch.testing.assert_close(s.return_to_go, s.reward * 10)
+    buf.insert(TransitionChunk(*(getattr(chunk, f) for f in ("obs", "state", "actions", "reward", "terminated",
+                                                            "next_obs", "next_state"))))
+    # the ring wrapped: slots 5-7 and 0-1 hold the second chunk's unknown returns, 2-4 the first's
+    assert buf.return_to_go.nan_to_num(-1).tolist() == [-1, -1, 20, 30, 40, -1, -1, -1]
+    saved = buf.state_dict()
+    old = {k: v for k, v in saved.items() if k != "return_to_go"}  # a checkpoint from before the field
+    other = DiscreteTransitionBuffer(info, capacity=8, seed=0)
+    other.load_state_dict(old)
+    assert other.size == 8 and torch.equal(other.reward, buf.reward) and torch.isnan(other.return_to_go).all()
+    other.load_state_dict(saved)
+    assert torch.equal(other.return_to_go.nan_to_num(-1), buf.return_to_go.nan_to_num(-1))
+
+
+def test_returns_to_go_of_interleaved_episodes_by_hand():
+    """Two envs in lockstep, env 0 one step longer: G_t = r_t + γ G_{t+1} within each episode."""
+    g = 0.9
+    rewards = [np.array([1.0, 2.0]), np.array([3.0, 4.0]), np.array([5.0])]
+    ids = [np.array([0, 1]), np.array([0, 1]), np.array([0])]
+    expected = [1 + g * 3 + g * g * 5, 2 + g * 4, 3 + g * 5, 4, 5]
+    np.testing.assert_allclose(returns_to_go(rewards, ids, 2, g), expected, rtol=1e-6)
+
+
+def test_runner_stores_each_training_steps_discounted_return_to_go():
+    """A real round on 5-piston Pistonball: the chunk's return-to-go is Σ_k γ^k r_{t+k} of the
+    episode's rewards from each step on (the first: the discounted episode return; the last: r)."""
+    cfg = make_cfg("dqn", overrides={"env_args.n_pistons": 5, "hidden_dim": 16, "test_nepisode": 1, "gamma": 0.95,
+                                     "seed": 1})
+    runner = ParallelRunner(cfg)
+    runner.setup(controllers.get(cfg.mac)(runner.info, cfg))
+    chunk, (episode_return,) = runner.run()
+    runner.close()
+    r = chunk.reward.astype(np.float64)
+    assert chunk.n_samples == len(r) > 1 and chunk.return_to_go.shape == r.shape
+    by_hand = [sum(r[t + k] * 0.95 ** k for k in range(len(r) - t)) for t in range(len(r))]
+    np.testing.assert_allclose(chunk.return_to_go, by_hand, rtol=1e-5, atol=1e-4)
+    assert r.sum() == pytest.approx(episode_return, abs=1e-3)
+
+
 # --- scale, not shift -----------------------------------------------------------------------------
 def _fast_slow_mdp() -> tuple[TransitionBatch, int]:
     """From s0, "fast" (u = 0) reaches the wall in 2 steps; "slow" (u = 1) lets the ball lie for 4
     steps (−0.25 each, the time penalty) and then makes the same progress: "fast" is better by the
     4 penalties. The replay also holds failed episodes (the ball rolling back, −0.75 a step), so the
     mean reward is below −0.25 and subtracting it would pay for every extra step. Elsewhere both
-    actions do the same. Returns every transition (one batch) and the number of states."""
+    actions do the same. Returns every transition (one batch, with its return-to-go at γ 0.99)
+    and the number of states."""
     chains = {"fast": [0.75, 0.75], "slow": [-0.25] * 4 + [0.75] * 2, "failed": [-0.75] * 20}
     rows, n_states = [], 1  # state 0: s0; one extra state per step of each chain, then one final state
     for name, rewards in chains.items():
@@ -161,13 +306,15 @@ def _fast_slow_mdp() -> tuple[TransitionBatch, int]:
             s = 0 if (k == 0 and name != "failed") else first + k - (name != "failed")
             nxt = first + k + (name == "failed")
             actions = [{"fast": 0, "slow": 1}[name]] if s == 0 else [0, 1]
-            rows += [(s, u, r, float(k == len(rewards) - 1), nxt) for u in actions]
+            to_go = sum(x * 0.99 ** j for j, x in enumerate(rewards[k:]))
+            rows += [(s, u, r, float(k == len(rewards) - 1), nxt, to_go) for u in actions]
         n_states = first + len(rewards) + 1
     eye = torch.eye(n_states)
-    s, u, r, term, nxt = zip(*rows)
+    s, u, r, term, nxt, to_go = zip(*rows)
     batch = TransitionBatch(obs=eye[list(s)][:, None], state=eye[list(s)], actions=torch.tensor(u)[:, None],
                             reward=torch.tensor(r), terminated=torch.tensor(term),
-                            next_obs=eye[list(nxt)][:, None], next_state=eye[list(nxt)])
+                            next_obs=eye[list(nxt)][:, None], next_state=eye[list(nxt)],
+                            return_to_go=torch.tensor(to_go))
     return batch, n_states
 
 
@@ -279,9 +426,10 @@ def random_return(rollouts: int = 2, seed: int = 0) -> float:
 
 # A 4k-step budget (the thesis ran 100k at 10 pistons): γ 0.9 (with 0.99 the greedy return after
 # 4-6k steps stays near random), 64 units, batch 32, τ 0.05. Final greedy returns measured with
-# these settings, seeds 1 / 2 / 3: 65.2 / 24.9 / 93.6 (seed 2 fails: a 4k-step DQN run is noisy; the
-# test pins seed 1, a deterministic run); random_return() 42.0 (38 in test_learning_discrete.py);
-# "all down" 56; the same run with lr 1e-7 (nothing learned): -14.8.
+# these settings, seeds 1 / 2 / 3: 84.7 / 29.4 / 47.9 (return_scale_from: targets 65.2 / 24.9 /
+# 93.6; seed 2 fails either way: a 4k-step DQN run is noisy; the test pins seed 1, a deterministic
+# run); random_return() 42.0 (38 in test_learning_discrete.py); "all down" 56; the same run with
+# lr 1e-7 (nothing learned): -14.8.
 LEARN = {"env_args.n_pistons": N_PISTONS, "t_max": 4000, "epsilon_anneal_time": 2000, "gamma": 0.9,
          "hidden_dim": 64, "batch_size": 32, "buffer_size": 10000, "target_tau": 0.05, "test_interval": 4000,
          "log_interval": 4000, "save_model": False, "use_tensorboard": False, "use_tqdm": False, "seed": 1}

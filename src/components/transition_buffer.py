@@ -2,7 +2,9 @@
 
 Stores (o, s, u, r, terminated, o', s'); a time-limit cut is stored as not terminated, so the
 target bootstraps from o', s'. Observations are the actor/critic input features (with the
-last K observation-action pairs when ``obs_history`` is used).
+last K observation-action pairs when ``obs_history`` is used). Each transition also keeps its
+discounted return-to-go G = Σ_k γ^k r_{t+k} to the end of its episode (where the episode ended
+or was cut), NaN where it is not known (a chunk or checkpoint without it).
 """
 from __future__ import annotations
 
@@ -25,6 +27,7 @@ class TransitionBatch:
     terminated: torch.Tensor  # (B,)
     next_obs: torch.Tensor  # (B, N, F)
     next_state: torch.Tensor  # (B, S)
+    return_to_go: torch.Tensor | None = None  # (B,)
 
 
 @dataclass
@@ -38,10 +41,17 @@ class TransitionChunk:
     terminated: np.ndarray
     next_obs: np.ndarray
     next_state: np.ndarray
+    return_to_go: np.ndarray | None = None  # (n,) discounted return from each step to its episode's end
 
     @property
     def n_samples(self) -> int:
         return int(self.reward.shape[0])
+
+
+def _field(chunk: TransitionChunk, name: str) -> np.ndarray:
+    """``chunk.name``; a chunk without returns-to-go stores NaN (unknown) for them."""
+    value = getattr(chunk, name)
+    return np.full(chunk.n_samples, np.nan, np.float32) if value is None else value
 
 
 @buffers.register("transition")
@@ -58,6 +68,7 @@ class TransitionBuffer:
         self.actions = torch.zeros(capacity, N, A)
         self.reward = torch.zeros(capacity)
         self.terminated = torch.zeros(capacity)
+        self.return_to_go = torch.zeros(capacity)
         self.index, self.size = 0, 0
         self.generator = torch.Generator().manual_seed(seed)
 
@@ -65,26 +76,30 @@ class TransitionBuffer:
         n = chunk.n_samples
         idx = (self.index + torch.arange(n)) % self.capacity
         for name in self.FIELDS:
-            getattr(self, name)[idx] = torch.as_tensor(getattr(chunk, name), dtype=torch.float32)
+            getattr(self, name)[idx] = torch.as_tensor(_field(chunk, name), dtype=torch.float32)
         self.index = (self.index + n) % self.capacity
         self.size = min(self.size + n, self.capacity)
 
     def can_sample(self, batch_size: int) -> bool:
         return self.size >= batch_size
 
-    FIELDS = ("obs", "next_obs", "state", "next_state", "actions", "reward", "terminated")
+    FIELDS = ("obs", "next_obs", "state", "next_state", "actions", "reward", "terminated", "return_to_go")
 
     def state_dict(self) -> dict:
         """The stored transitions (only the filled slots) and the ring position."""
         return ring_state(self, self.FIELDS)
 
     def load_state_dict(self, d: dict) -> None:
+        """Restore ``state_dict()``; one saved without returns-to-go leaves them NaN (unknown)."""
+        if "return_to_go" not in d:
+            d = {**d, "return_to_go": torch.full((int(d["size"]),), float("nan"))}
         load_ring(self, d, self.FIELDS)
 
     def sample(self, batch_size: int) -> TransitionBatch:
         idx = torch.randint(0, self.size, (batch_size,), generator=self.generator)
         return TransitionBatch(self.obs[idx], self.state[idx], self.actions[idx], self.reward[idx],
-                               self.terminated[idx], self.next_obs[idx], self.next_state[idx])
+                               self.terminated[idx], self.next_obs[idx], self.next_state[idx],
+                               self.return_to_go[idx])
 
 
 @buffers.register("transition_discrete")
@@ -101,6 +116,6 @@ class DiscreteTransitionBuffer(TransitionBuffer):
         idx = (self.index + torch.arange(n)) % self.capacity
         for name in self.FIELDS:
             dest = getattr(self, name)
-            dest[idx] = torch.as_tensor(getattr(chunk, name)).to(dest.dtype).reshape(n, *dest.shape[1:])
+            dest[idx] = torch.as_tensor(_field(chunk, name)).to(dest.dtype).reshape(n, *dest.shape[1:])
         self.index = (self.index + n) % self.capacity
         self.size = min(self.size + n, self.capacity)

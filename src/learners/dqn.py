@@ -2,7 +2,8 @@
 reward and return standardisation, both by a scale only.
 
 One agent sees the global state s and picks u among all n_actions ** n_agents joint actions.
-On a mini-batch of random transitions (s, u, r, terminated, s'):
+On a mini-batch of random transitions (s, u, r, terminated, s', G), G the discounted return from
+(s, u) to the end of its training episode (stored with the transition when the episode ended):
 
     r̃  = r / σ_r                                        (standardise_rewards)
     u* = argmax_u' Q(s', u'; φ)                           (double_q; else argmax of the target net)
@@ -10,15 +11,24 @@ On a mini-batch of random transitions (s, u, r, terminated, s'):
     ỹ  = y / σ_G                                          (standardise_returns)
     L(φ) = mean (Q(s, u; φ) − ỹ)²
 
-σ_r is the running std of the rewards, σ_G the running root mean square of the targets y
-(estimates of the return from (s, u), in units of r̃): with ``standardise_returns`` the network learns Q / σ_G,
-and σ_G · Q(s', ·; φ_targ) turns the target network's output back into return units before the
-bootstrap. Neither subtracts a mean: dividing every reward by one σ_r > 0 scales every return
-alike, and so does dividing every Q value by one σ_G > 0, so argmax_u Q(s, u) and the optimal
-policy stay the same. Subtracting the mean reward would add −μ_r per step, which with a
-per-step time penalty moves long and short episodes' returns apart and can flip the greedy
-choice (tests/test_dqn.py shows one such case). EPyMARL's return standardisation also shifts
-by μ_G; a shift of every Q value alike keeps the argmax, but it is left out here too.
+σ_r is the running std of the rewards and σ_G a running scale of the return in units of r̃, so
+the network learns Q / σ_G and σ_G · Q(s', ·; φ_targ) turns the target network's output back
+into return units before the bootstrap. ``return_scale_from`` picks σ_G's statistic:
+
+- ``episodes``: σ_G = sqrt(E[G²]) / σ_r, the root mean square of the sampled transitions'
+  returns-to-go. It is computed from rewards alone, so nothing the network outputs feeds into it.
+- ``targets``: σ_G = sqrt(E[y²]), of the bootstrapped targets (EPyMARL's statistic, there with a
+  mean shift). y holds σ_G · Q(s', u*), so σ_G feeds on itself: once γ Q(s', u*; φ_targ) at the
+  max over the joint actions has a root mean square above 1 (the max overestimates), the
+  targets' RMS exceeds σ_G, σ_G rises and the next targets with it. At 10 pistons with the
+  thesis's settings it went 1.2 -> 1.1e3 in 6.5k updates and to inf at update 7.7k (seed 1).
+
+Neither subtracts a mean: dividing every reward by one σ_r > 0 scales every return alike, and so
+does dividing every Q value by one σ_G > 0, so argmax_u Q(s, u) and the optimal policy stay the
+same. Subtracting the mean reward would add −μ_r per step, which with a per-step time penalty
+moves long and short episodes' returns apart and can flip the greedy choice (tests/test_dqn.py
+shows one such case). EPyMARL's return standardisation also shifts by μ_G; a shift of every Q
+value alike keeps the argmax, but it is left out here too.
 """
 from __future__ import annotations
 
@@ -61,6 +71,7 @@ def _fits(n_joint: int, input_dim: int, cfg: Mapping[str, Any]) -> bool:
 class DQNLearner:
     action_type = "discrete"
     buffer = "transition_discrete"
+    transferable: dict[str, str] = {}  # one joint-action network, sized by the agent count: nothing transfers
 
     @classmethod
     def check_config(cls, cfg: Mapping[str, Any]) -> None:
@@ -91,16 +102,23 @@ class DQNLearner:
         self.n_updates = 0
 
     def return_scale(self) -> torch.Tensor:
-        """σ_G = sqrt(E[y²]), the running root mean square of the targets (a scale about 0, so no
-        shift): Q(s, u; φ) · σ_G estimates the return (in units of r̃); 1 without standardise_returns.
-        Not the standard deviation: y's mean grows with σ_G (y ∝ σ_G Q) and the std's drift term fed
-        σ_G back into itself (10 pistons, thesis settings: σ_G to inf in 12k updates). KNOWN ISSUE:
-        with E[y²] σ_G still grows (×2 per 1k updates there), as Q(s', u*) at the argmax over 1024
-        joint actions stays above 1 / γ; the bootstrap's σ_G rescaling amplifies overestimation."""
+        """σ_G, the scale of the return in units of r̃ (1 without standardise_returns): with
+        ``return_scale_from: episodes`` sqrt(E[G²]) / σ_r, G the sampled returns-to-go; with
+        ``targets`` sqrt(E[y²]) of the bootstrapped targets (see the module doc)."""
         if self.return_stats is None:
             return torch.ones(())
-        st = self.return_stats
-        return (st.var + st.mean.pow(2)).float().sqrt().clamp(min=1e-6)
+        if self.cfg.return_scale_from == "targets":
+            return self.return_stats.rms()
+        sigma_r = self.reward_stats.var.float().sqrt().clamp(min=1e-6) if self.reward_stats is not None else 1.0
+        return (self.return_stats.rms() / sigma_r).clamp(min=1e-6)
+
+    def _observe_returns(self, batch: TransitionBatch) -> None:
+        """Add the batch's known returns-to-go (raw rewards; NaN where a transition has none) to σ_G's statistic."""
+        g = batch.return_to_go
+        if g is None:
+            raise ValueError("return_scale_from: episodes needs the transitions' returns-to-go "
+                             "(the parallel runner stores them); the batch has none")
+        self.return_stats.update(g[~torch.isnan(g)])
 
     def targets(self, batch: TransitionBatch) -> torch.Tensor:
         """ỹ for every transition of the batch (updates the running statistics)."""
@@ -118,7 +136,10 @@ class DQNLearner:
             next_q = q_next_target.gather(-1, best).squeeze(-1) * self.return_scale()
             y = td_target(reward, batch.terminated, next_q, self.gamma)  # r̃ + γ (1 − terminated) ...
             if self.return_stats is not None:
-                self.return_stats.update(y)
+                if self.cfg.return_scale_from == "targets":
+                    self.return_stats.update(y)
+                else:
+                    self._observe_returns(batch)
                 y = y / self.return_scale()  # ỹ = y / σ_G (no shift)
         return y
 

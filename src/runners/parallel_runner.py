@@ -1,4 +1,5 @@
-"""Collects transitions from ``batch_size_run`` envs in lockstep, one episode per env per round.
+"""Collects transitions from ``batch_size_run`` envs in lockstep, one episode per env per round,
+each with its discounted return-to-go (γ = ``gamma``) once its episode has ended.
 
 With more than one env each runs in its own worker process; a single env runs in this
 process (no IPC per step). Test episodes run in this process, one env per fixed seed, all
@@ -19,6 +20,17 @@ from ..registry import runners
 from .episode_runner import summarise_tests, test_seeds
 from .make_env import make_env
 from .vec_env import InProcessVecEnv, SubprocVecEnv
+
+
+def returns_to_go(rewards: list[np.ndarray], ids: list[np.ndarray], n_envs: int, gamma: float) -> np.ndarray:
+    """G_t = r_t + γ G_{t+1} for every recorded step, each env's episode summed to its last step:
+    ``rewards[k]`` holds step k's rewards of the envs ``ids[k]``; the result is ordered as their
+    concatenation (the chunk's rows)."""
+    acc, out = np.zeros(n_envs), []
+    for r, i in zip(reversed(rewards), reversed(ids)):
+        acc[i] = r + gamma * acc[i]
+        out.append(acc[i].astype(np.float32))
+    return np.concatenate(out[::-1])
 
 
 @runners.register("parallel")
@@ -52,6 +64,7 @@ class ParallelRunner:
         active = np.ones(n, dtype=bool)
         returns, lengths = np.zeros(n), np.zeros(n, dtype=np.int64)
         record: list[tuple] = []
+        steps: list[np.ndarray] = []  # the env ids of each recorded step
         while active.any():
             ids = np.flatnonzero(active)
             actions = self.mac.select_actions(torch.from_numpy(feats[ids]), None, self.t_env, test_mode).numpy()
@@ -69,6 +82,7 @@ class ParallelRunner:
             next_feats = hist.features(obs)[ids]
             if not test_mode:
                 record.append((feats[ids], state_prev, actions, rew, term, next_feats, next_state))
+                steps.append(ids)
                 self.t_env += len(ids)
             feats[ids] = next_feats
             returns[ids] += rew
@@ -79,6 +93,7 @@ class ParallelRunner:
         if record:
             chunk = TransitionChunk(*(np.concatenate([r[j] for r in record]) for j in range(7)))
             chunk.terminated = chunk.terminated.astype(np.float32)  # a time-limit cut is not terminal
+            chunk.return_to_go = returns_to_go([r[3] for r in record], steps, n, float(self.cfg.gamma))
         return chunk, returns.tolist(), lengths.tolist()
 
     def run(self, test_mode: bool = False) -> tuple[TransitionChunk | None, list[float]]:
@@ -94,7 +109,17 @@ class ParallelRunner:
         return chunk, returns
 
     def run_tests(self) -> dict[str, float]:
-        _, returns, lengths = self._episodes(self.test_vec, test_seeds(self.cfg), test_mode=True)
+        """The test episodes in lockstep on the test envs, one seed each; with ``test_seeding:
+        first`` one after another on the first test env, only the first seeded."""
+        seeds = test_seeds(self.cfg)
+        if self.cfg.get("test_seeding", "each") != "first":
+            _, returns, lengths = self._episodes(self.test_vec, seeds, test_mode=True)
+            return summarise_tests(returns, lengths)
+        returns, lengths = [], []
+        for s in seeds:
+            _, ret, length = self._episodes(self.test_vec, [s], test_mode=True)
+            returns += ret
+            lengths += length
         return summarise_tests(returns, lengths)
 
     def state_dict(self) -> dict:

@@ -1,4 +1,4 @@
-"""Running mean and variance (Chan et al.'s parallel update), for reward standardisation."""
+"""Running mean and variance (Chan et al.'s parallel update), for reward and return standardisation."""
 from __future__ import annotations
 
 import torch
@@ -20,6 +20,10 @@ class RunningMeanStd:
         self.mean = self.mean + delta * n / total
         self.var = (self.var * self.count + b_var * n + delta.pow(2) * self.count * n / total) / total
         self.count = total
+
+    def rms(self) -> torch.Tensor:
+        """sqrt(E[x²]) = sqrt(var + mean²), the root mean square about 0 (a scale with no shift), float32."""
+        return (self.var + self.mean.pow(2)).float().sqrt().clamp(min=1e-6)
 
     def standardise(self, x: torch.Tensor, shift: bool = False) -> torch.Tensor:
         """x / σ, or (x − μ) / σ with ``shift``, in ``x``'s dtype and device. Dividing every reward

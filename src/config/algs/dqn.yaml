@@ -1,8 +1,9 @@
 # DQN on the joint action, the thesis's single-agent baseline (§7.1.6; SPEC §3, §8): one agent
 # sees the global state and picks one of n_actions ** n_agents joint actions (2^15 = 32,768 at
 # 15 pistons) with an MLP of 2 × 256 units; double-Q; running reward and return standardisation
-# (scales only, see src/learners/dqn.py); soft τ 0.005 per update; batch 256 random transitions
-# from a 100k buffer, one update per new transition; clip 500; Adam ε 1e-4; ε 1 -> 0.05 over 50k.
+# (scales only; the return's scale from the training episodes' returns, see src/learners/dqn.py);
+# soft τ 0.005 per update; batch 256 random transitions from a 100k buffer, one update per new
+# transition; clip 500; Adam ε 1e-4; ε 1 -> 0.05 over 50k.
 # The thesis's runs used 10 pistons: `with env_args.n_pistons=10`.
 learner: dqn             # str | learner (registry `learners`)
 mac: dqn
@@ -17,7 +18,8 @@ epsilon_finish: 0.05     # float [0, 1] | ε after the decay
 epsilon_anneal_time: 50000   # int [0, inf) | env steps of the linear ε decay
 double_q: true           # bool | target max at the online network's argmax
 standardise_rewards: true    # bool | divide rewards by their running standard deviation (no mean shift)
-standardise_returns: true    # bool | learn Q / σ_G, σ_G the running root mean square of the TD targets (no mean shift)
+standardise_returns: true    # bool | learn Q / σ_G, σ_G a running scale of the return (no mean shift; see return_scale_from)
+return_scale_from: episodes  # {episodes, targets} | σ_G: episodes: root mean square of the sampled returns-to-go of training episodes / σ_r; targets: that of the bootstrapped TD targets (EPyMARL's; feeds on itself, diverges at 10 pistons)
 target_update_mode: soft # {hard, soft} | hard: copy every target_update_interval updates; soft: polyak target_tau per update
 target_update_interval: 200  # int [1, inf) | updates between hard target copies
 target_tau: 0.005        # float (0, 1] | Polyak step per update (soft mode)
