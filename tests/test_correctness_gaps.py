@@ -178,7 +178,7 @@ def test_mean_stats_averages_each_key_over_the_dicts_that_have_it():
 def test_jad3_logs_actor_stats_of_actor_steps_only():
     """policy_delay 2, 4 updates: the actor steps at updates 2 and 4. Only those return actor
     stats, so the window's actor_loss is the mean over the two actor steps."""
-    cfg, mac, learner = build("jad3", {"policy_delay": 2, "actor_hidden_dim": 16, "critic_hidden_dim": 16})
+    cfg, mac, learner = build("jad3", {"policy_delay": 2, "policy_delay_first": False, "actor_hidden_dim": 16, "critic_hidden_dim": 16})
     actor_losses = []
     step = learner.actor_step
 
@@ -201,7 +201,7 @@ def test_jad3_logs_actor_stats_of_actor_steps_only():
     assert "actor_loss" in mean_stats(stats[:2])
     # a learner restored from the checkpoint after update 4 returns the same stats as the
     # uninterrupted one: at update 5 no actor stats, at update 6 the actor step's
-    restored = build("jad3", {"policy_delay": 2, "actor_hidden_dim": 16, "critic_hidden_dim": 16})[2]
+    restored = build("jad3", {"policy_delay": 2, "policy_delay_first": False, "actor_hidden_dim": 16, "critic_hidden_dim": 16})[2]
     buf = io.BytesIO()
     torch.save(learner.state_dict(), buf)  # through bytes, as a checkpoint: an in-memory state_dict
     buf.seek(0)                            # would share the optimiser's moment tensors

@@ -99,8 +99,8 @@ def test_learner_update_equals_per_tensor_adam_update(name):
     assert learner.actor_weights.grads_linked() and learner.critic_weights.grads_linked()
     assert stats["critic_grad_norm"] > 0.5
     # per-tensor reference: fresh nn.Parameters (not views) and torch's Adam and clip
-    critic_opt = torch.optim.Adam(ref.critic_params, lr=cfg.critic_lr)
-    actor_opt = torch.optim.Adam(ref.actor_params, lr=cfg.actor_lr)
+    critic_opt = torch.optim.Adam(ref.critic_params, lr=cfg.critic_lr, eps=ref.critic_optimiser.param_groups[0]["eps"])
+    actor_opt = torch.optim.Adam(ref.actor_params, lr=cfg.actor_lr, eps=ref.actor_optimiser.param_groups[0]["eps"])
     for weights, opt, clip in ((ref.critic_weights, critic_opt, cfg.critic_grad_norm_clip),
                                (ref.actor_weights, actor_opt, cfg.actor_grad_norm_clip)):
         def step(loss, only_these=False, weights=weights, opt=opt, clip=clip):
@@ -109,7 +109,7 @@ def test_learner_update_equals_per_tensor_adam_update(name):
             norm = torch.nn.utils.clip_grad_norm_(weights.leaves, clip)
             opt.step()
             return float(norm)
-        weights.grad_step = lambda optimiser, loss, clip, only_these=False, step=step: step(loss, only_these)
+        weights.grad_step = lambda optimiser, loss, clip, only_these=False, parts=None, step=step: step(loss, only_these)
     ref_stats = ref.train(batch, 0)
     assert stats["critic_grad_norm"] == pytest.approx(ref_stats["critic_grad_norm"], rel=1e-5)
     for p, q in zip(learner.critic_params + learner.actor_params, ref.critic_params + ref.actor_params):

@@ -99,7 +99,7 @@ def test_nan_action_stops_the_runner():
     from decomarl.errors import NonFiniteError
     from decomarl.registry import controllers, runners
 
-    cfg = make_cfg("jad3", "pistonball_continuous", {"env_args.n_pistons": 3, "test_nepisode": 2})
+    cfg = make_cfg("jad3", "pistonball_continuous", {"env_args.n_pistons": 3, "test_nepisode": 2, "start_steps": 0})
     runner = runners.get(cfg.runner)(cfg)
     mac = controllers.get(cfg.mac)(runner.info, cfg)
     runner.setup(mac)
