@@ -5,12 +5,13 @@ Writes ``fig.png`` and ``fig.pdf``. Paths are run dirs or folders searched recur
 (``results/sacred/<env>/<alg>/<id>/`` holds run.json, config.json, metrics.json). Runs are split
 into groups by ``--group-by`` keys: ``config`` (the ``<alg>`` folder), ``env`` (the ``<env>``
 folder) or any config.json key, dotted for nested ones (``env_args.n_pistons``); a key a run lacks
-shows as ``(unset)``. Each ``--metric`` gets a subplot, all groups on shared axes, one colour per
+is ``(unset)`` (left out of the legend label when other groups have it). Each ``--metric`` gets a subplot, all groups on shared axes, one colour per
 group: every run thin, the group mean bold with a band (``--band std``: ±1 standard deviation over
 runs, numpy's ddof=0; ``ci``: a 95% bootstrap CI of the mean; the legend says which), x in env
 steps. Runs log at slightly different steps, so each run is linearly interpolated on the union of
-its group's logged steps, only between its own first and last step (never extrapolated): the mean
-at a step is over the runs that reach it. Runs whose run.json status is not COMPLETED are left out
+its group's logged steps, only between its own first and last step (never extrapolated), and the
+mean and band are drawn over the steps every run of the group covers (runs ending a few steps apart
+would otherwise end the mean in a jump to the longest run's last value). Runs whose run.json status is not COMPLETED are left out
 (listed on stderr) unless ``--include-partial``. ``--aggregate`` adds, per metric, the
 interquartile mean (IQM) of each run's mean over its last ``--last-n`` logged values, with a 95%
 stratified-bootstrap CI (strata: the envs of a group; fixed ``--seed``), drawn rliable-style and
@@ -138,9 +139,15 @@ def _label_part(key: str, value: str) -> str:
 
 
 def group_labels(groups: Sequence[tuple[str, ...]], keys: Sequence[str]) -> list[str]:
-    """Legend labels: the key values that differ between groups (``config`` / ``env`` bare, others key=value)."""
+    """Legend labels: the key values that differ between groups (``config`` / ``env`` bare, others
+    key=value; a key a group's runs do not have is left out of its label, e.g. ``actor_update`` for
+    FACMAC beside JAD3's individual and joint)."""
     varying = [i for i in range(len(keys)) if len({g[i] for g in groups}) > 1] or list(range(len(keys)))
-    return [", ".join(_label_part(keys[i], g[i]) for i in varying) for g in groups]
+    labels = []
+    for g in groups:
+        parts = [_label_part(keys[i], g[i]) for i in varying if g[i] != UNSET]
+        labels.append(", ".join(parts) or ", ".join(_label_part(keys[i], g[i]) for i in varying))
+    return labels
 
 
 def default_title(runs: Sequence[Run], groups: Sequence[tuple[str, ...]], keys: Sequence[str]) -> str:
@@ -247,6 +254,8 @@ def build_figure(runs: Sequence[Run], group_by: Sequence[str], metrics: Sequence
             for r, (steps, values) in curves:
                 ax.plot(steps, values, color=colours[g], lw=0.8, alpha=0.35, gid=f"run:{r.path}")
             steps, rows = common_grid([c for _, c in curves])
+            shared = ~np.isnan(rows).any(axis=0)  # the mean only where every run of the group has a value
+            steps, rows = steps[shared], rows[:, shared]
             mean, low, high = mean_and_band(rows, band, reps, seed)
             if band != "none":
                 ax.fill_between(steps, low, high, color=colours[g], alpha=0.18, lw=0)
@@ -260,10 +269,12 @@ def build_figure(runs: Sequence[Run], group_by: Sequence[str], metrics: Sequence
             _draw_aggregate(fig.add_subplot(grid[1, j]), aggregate_scores(groups, metric, last_n, reps, seed),
                             labels, colours, metric, last_n)
     handles = [Line2D([], [], color=colours[g], lw=2.2, label=f"{labels[g]} ({len(groups[g])} runs)") for g in groups]
-    caption = ["thin: each run · bold: mean over the runs reaching each step", BAND_TEXT[band]]
+    caption = ["thin: each run · bold: mean over the runs, up to the last step all of them reach", BAND_TEXT[band]]
     if aggregate:
         caption.append(f"IQM panels: 95% stratified-bootstrap CI ({reps} resamples, seed {seed})")
-    fig.legend(handles=handles, loc="outside lower center", ncols=min(len(handles), 2 * len(metrics)), frameon=False,
+    longest = max((len(h.get_label()) for h in handles), default=1)
+    per_row = max(1, int(5.5 * len(metrics) * 11 / longest))  # ~11 legend characters per inch of figure
+    fig.legend(handles=handles, loc="outside lower center", ncols=min(len(handles), per_row), frameon=False,
                title="\n".join(caption), title_fontsize="small")
     fig.suptitle(title if title is not None else default_title(runs, list(groups), group_by))
     return fig

@@ -86,17 +86,17 @@ def test_lines_are_the_runs_and_their_mean(tmp_path, capsys):
     assert pdf.startswith(b"%PDF") and len(pdf) > 5_000
 
 
-def test_mean_of_runs_of_different_lengths_is_over_the_runs_reaching_each_step(tmp_path):
+def test_mean_of_runs_of_different_lengths_is_over_the_steps_all_of_them_reach(tmp_path):
     long = _run(tmp_path, "pistonball", "qmix", 1, [0.0, 10.0, 20.0, 30.0, 40.0], steps=[0, 1000, 2000, 3000, 4000])
     _run(tmp_path, "pistonball", "qmix", 2, [6.0, 50.0, 60.0], steps=[0, 1500, 2500])  # logged off long's steps
     fig = plot.build_figure(plot.load_runs([str(tmp_path)]), ["config"], ["test_return_mean"], band="ci", reps=500)
     (mean,) = _lines(fig.axes[0], "mean").values()
     at = dict(map(tuple, mean))
-    assert sorted(at) == [0, 1000, 1500, 2000, 2500, 3000, 4000]
+    assert sorted(at) == [0, 1000, 1500, 2000, 2500]  # not past the shorter run's last step
     assert at[0] == pytest.approx(3.0)
     assert at[1000] == pytest.approx((10.0 + np.interp(1000, [0, 1500], [6.0, 50.0])) / 2)
     assert at[1500] == pytest.approx((15.0 + 50.0) / 2)
-    assert at[3000] == pytest.approx(30.0) and at[4000] == pytest.approx(40.0)  # only the long run is there
+    assert at[2500] == pytest.approx((25.0 + 60.0) / 2)
     assert len(_lines(fig.axes[0], "run")) == 2 and long in _lines(fig.axes[0], "run")
     assert "bootstrap CI" in fig.legends[0].get_title().get_text()
 
@@ -120,8 +120,7 @@ def test_groups_by_config_env_and_config_keys(tmp_path):
     assert means(["env_args.n_pistons"]) == {"env_args.n_pistons=15": 4.0, "env_args.n_pistons=10": 9.0}
     assert means(["config", "actor_update"]) == {"jad3, actor_update=individual": 1.0,
                                                  "jad3, actor_update=joint": 3.0,
-                                                 "facmac, actor_update=(unset)": 6.0,
-                                                 "qmix, actor_update=(unset)": 9.0}
+                                                 "facmac": 6.0, "qmix": 9.0}  # a key a method lacks: not in its label
 
 
 def test_runs_not_completed_are_left_out_unless_asked(tmp_path, capsys):
