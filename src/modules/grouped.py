@@ -138,9 +138,14 @@ class GroupedGRUCell(nn.Module):
             out, _ = torch.gru(xs, h0.reshape(1, B * N, self.hidden_size), params, True, 1, 0.0,
                                self.training, False, True)
             return out.reshape(B, N, T, self.hidden_size).transpose(1, 2)
-        gi = self.ih(x)  # input projections for all steps at once
-        outs, h = [], h0
+        # several groups: stay in the batched layout for all T steps (one baddbmm per step); the
+        # input projections of every step at once, split with unbind (whose backward stacks the
+        # steps' gradients once; indexing would build a full-size gradient for every step)
+        rows = self.ih.to_layout(x.transpose(0, 1))  # time-major rows, so each step is one slice
+        gi = self.ih.forward_laid_out(rows).view(rows.shape[0], T, -1, 3 * self.hidden_size).unbind(1)
+        h, outs = self.hh.to_layout(h0), []
         for t in range(T):
-            h = _gru_update(gi[:, t], self.hh(h), h)
+            h = _gru_update(gi[t], self.hh.forward_laid_out(h), h)
             outs.append(h)
-        return torch.stack(outs, dim=1)
+        hs = torch.stack(outs, dim=1).view(h.shape[0], -1, self.hidden_size)
+        return self.hh.from_layout(hs, torch.Size((T, B))).transpose(0, 1)
