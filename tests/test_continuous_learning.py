@@ -28,40 +28,17 @@ import time
 
 import numpy as np
 import pytest
-import torch
 
-from decomarl.registry import runners
+from decomarl.random_policy import random_policy_tests
 
 from conftest import QUIET, make_cfg, train_in_process
 
 RANDOM_REPEATS = 3
 
 
-class UniformRandomController:
-    """Uniform random actions in the Box, train or test mode alike."""
-
-    def __init__(self, info, seed: int) -> None:
-        self.low = torch.tensor(info.action_low, dtype=torch.float32)
-        self.high = torch.tensor(info.action_high, dtype=torch.float32)
-        self.n_actions = info.n_actions
-        self.generator = torch.Generator().manual_seed(seed)
-
-    def select_actions(self, obs, avail, t_env, test_mode):
-        u = torch.rand((*obs.shape[:-1], self.n_actions), generator=self.generator)
-        return self.low + u * (self.high - self.low)
-
-
 def random_baseline(cfg, repeats: int = RANDOM_REPEATS) -> list[dict[str, float]]:
     """Test-phase stats of a uniform random policy on the run's test seeds, per random stream."""
-    runner = runners.get(cfg.runner)(cfg)
-    try:
-        out = []
-        for k in range(repeats):
-            runner.setup(UniformRandomController(runner.info, seed=k))
-            out.append(runner.run_tests())
-        return out
-    finally:
-        runner.close()
+    return random_policy_tests(cfg, repeats)
 
 
 def train(cfg) -> tuple[dict, list[tuple[int, float]], float]:
