@@ -185,6 +185,7 @@ LEARN = {
     "env_args.n_pistons": N_PISTONS, "t_max": 4000, "epsilon_anneal_time": 2000, "batch_size": 8,
     "target_update_mode": "soft", "target_tau": 0.05, "test_interval": 4000, "log_interval": 4000,
     "save_model": False, "use_tensorboard": False, "use_tqdm": False, "seed": 1, "lr": 0.001,
+    "obs_last_action": True,  # the saved configuration has none; with it this 4k-step run is surer
 }
 
 

@@ -1,11 +1,16 @@
 # TransfQMIX (thesis §5.4, §7.1.5): QMIX's learner with a transformer agent and a transformer
 # mixer over entities the env declares (EnvInfo.obs_entity_dim / state_entity_dim); the same
 # transformer sizes for both (4 heads, 2 blocks, embedding 32, feed-forward ×4), TD(λ = 0.6),
-# double-Q, lr 5e-4, grad-norm clip 500, 3,000-episode buffer, ε over 50k steps.
+# double-Q, lr 5e-4, grad-norm clip 500, 3,000-episode buffer, ε over 50k steps; as its saved
+# configuration (configs/pistonball_discrete/transf_qmix_config.json, docs/thesis_configs.md §5.5):
+# no last action in the observation, soft target updates τ 0.005 after every update.
 extends: qmix
 agent: transformer
 mixer: transformer
 mixer_args: null
+obs_last_action: false
+target_update_mode: soft
+target_tau: 0.005
 transf_embed: 32         # int [1, inf) | token size of the transformer agent and mixer (a multiple of transf_heads)
 transf_heads: 4          # int [1, inf) | attention heads
 transf_blocks: 2         # int [1, inf) | transformer blocks
