@@ -1,6 +1,7 @@
 """Settings of the thesis's saved configurations that the framework exposes as keys: Adam's ε per
 optimiser, the action penalty after tanh, the phase of the policy delay, where the σ decay starts,
-the time penalty on the last step, updates saved up until an episode ends, and test seeding."""
+the time penalty on the last step, updates saved up until an episode ends, test seeding, and the
+step count the ε schedule reads during an episode."""
 from __future__ import annotations
 
 import numpy as np
@@ -185,3 +186,41 @@ def test_test_seed_null_starts_from_the_run_seed():
     assert seeds_of(cfg) == [7, 8, 9]
     first = make_cfg("qmix", "pistonball", {"test_nepisode": 3, "test_seed": None, "seed": 7, "test_seeding": "first"})
     assert seeds_of(first) == [7, None, None]
+
+
+class _ClockRecorder:
+    """A controller that records the t_env each action is chosen at (all pistons down)."""
+
+    def __init__(self, n_agents: int) -> None:
+        self.n_agents, self.seen = n_agents, []
+
+    def init_hidden(self, batch_size: int) -> None:
+        pass
+
+    def select_actions(self, obs, avail, t_env, test_mode):
+        self.seen.append((t_env, test_mode))
+        return torch.zeros(obs.shape[0], self.n_agents, dtype=torch.long)
+
+
+@pytest.mark.parametrize("clock", ["episode", "step"])
+def test_exploration_clock_is_read_per_episode_or_per_step(clock):
+    from decomarl.runners.episode_runner import EpisodeRunner
+    cfg = make_cfg("qmix", "pistonball", {"env_args.n_pistons": 3, "exploration_clock": clock, "test_nepisode": 1})
+    runner = EpisodeRunner(cfg)
+    try:
+        mac = _ClockRecorder(3)
+        runner.setup(mac)
+        runner.run(test_mode=False)
+        first_length = runner.t_env
+        runner.run(test_mode=False)
+        second_length = runner.t_env - first_length
+        seen = [t for t, _ in mac.seen]
+        if clock == "episode":
+            assert seen == [0] * first_length + [first_length] * second_length
+        else:
+            assert seen == list(range(first_length + second_length))
+        mac.seen.clear()
+        runner.run_tests()  # test episodes always read the count the run is at
+        assert {t for t, _ in mac.seen} == {runner.t_env} and all(test for _, test in mac.seen)
+    finally:
+        runner.close()

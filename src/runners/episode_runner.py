@@ -58,10 +58,12 @@ class EpisodeRunner:
         rec.start(obs, state, env.get_avail_actions())
         self.mac.init_hidden(1)
         episode_return, done = 0.0, False
+        per_step = self.cfg.exploration_clock == "step" and not test_mode
         while not done:
+            t = self.t_env + rec.length if per_step else self.t_env  # what the ε schedule reads
             actions = self.mac.select_actions(torch.from_numpy(rec.obs[rec.length]).unsqueeze(0),
                                               torch.from_numpy(rec.avail[rec.length]).unsqueeze(0),
-                                              self.t_env, test_mode)[0].numpy()
+                                              t, test_mode)[0].numpy()
             reward, terminated, truncated, _ = env.step(actions)
             episode_return += reward
             done = terminated or truncated or rec.length + 1 >= self.info.episode_limit

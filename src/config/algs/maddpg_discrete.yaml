@@ -30,3 +30,4 @@ lr: 0.001
 grad_norm_clip: 0.5
 batch_size: 20
 buffer_size: 1000
+exploration_clock: step   # ε read at each env step, as the saved configuration (no increase_step_counter)

@@ -21,3 +21,4 @@ lr: 0.0005
 grad_norm_clip: 500.0
 buffer_size: 3000
 epsilon_anneal_time: 50000
+exploration_clock: step   # ε read at each env step, as the saved configuration (no increase_step_counter)
