@@ -1,5 +1,5 @@
 # Discrete Pistonball, 15 pistons (SPEC §6, thesis §7.1): QMIX, VDN and IQL with the settings of
-# the thesis's saved configurations (config/algs/{qmix,vdn,iql}.yaml; docs/thesis_configs.md §5),
+# the thesis's saved configurations (src/config/algs/{qmix,vdn,iql}.yaml; docs/thesis_configs.md §5),
 # 5 seeds, 100k env steps each, tested as those configurations: 25 episodes every 1,000 steps,
 # the first seeded with the run's seed and the rest continuing its env.
 #   python -m decomarl.experiment experiments/pistonball_discrete.yaml --backend local --parallel 2

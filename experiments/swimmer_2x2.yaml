@@ -1,5 +1,5 @@
 # ManyAgent Swimmer 2x2 (SPEC §6, thesis §7.3): JAD3 (individual actor update, independent
-# critics: config/algs/jad3/swimmer.yaml) and FACMAC, 4M env steps with 8 envs and 1,000
+# critics: src/config/algs/jad3/swimmer.yaml) and FACMAC, 4M env steps with 8 envs and 1,000
 # updates per 8,000 steps (config/envs/swimmer.yaml), 5 seeds.
 #   python -m decomarl.experiment experiments/swimmer_2x2.yaml --backend slurm --partition cpu
 description: >-
