@@ -1,14 +1,16 @@
 """decomarl.sweep and decomarl.experiment with the local backend: grid × seeds expansion, bad
 input before any run, a failing run listed with the one command that re-runs exactly it, a
-recipe whose second step starts from the first step's run dirs, and the shipped recipes."""
+recipe whose second step starts from the first step's run dirs, and the shipped recipes, and a sweep stopped by Ctrl-C or SIGTERM."""
 from __future__ import annotations
 
 import glob
 import json
 import os
 import shlex
+import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -189,3 +191,44 @@ def test_a_recipe_step_starts_from_the_run_dirs_of_an_earlier_step(tmp_path):
     if "decomarl.plot is not installed" not in proc.stderr:
         assert (out / "test_return_mean.png").stat().st_size > 0, proc.stderr
     assert "decomarl.experiment: all 2 runs COMPLETED" in proc.stdout
+
+
+def _alive_with(tag: str) -> list[int]:
+    """Pids of live processes whose command line contains ``tag``."""
+    pids = []
+    for pid in filter(str.isdigit, os.listdir("/proc")):
+        try:
+            with open(f"/proc/{pid}/cmdline", "rb") as f:
+                if tag.encode() in f.read():
+                    pids.append(int(pid))
+        except OSError:
+            continue
+    return pids
+
+
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+def test_a_stopped_sweep_stops_its_runs_with_a_checkpoint(tmp_path, signum):
+    """Ctrl-C or SIGTERM to the sweep: the running run gets SIGTERM, saves a checkpoint and ends
+    INTERRUPTED; the run not yet started never starts; no run process outlives the sweep."""
+    res = tmp_path / "res"
+    args = ["--config=qmix", "--env-config=pistonball", "--seeds", "1", "2", "--backend", "local",
+            "with", *TINY, "t_max=1000000", f"local_results_path={res}"]
+    sweep = subprocess.Popen([sys.executable, "-m", "decomarl.sweep", *args], cwd=str(tmp_path),
+                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.time() + 120
+        while not glob.glob(str(res / "sacred" / "*" / "*" / "1" / "metrics.json")):  # training started
+            assert sweep.poll() is None and time.time() < deadline, sweep.communicate()
+            time.sleep(0.5)
+        time.sleep(2)
+        sweep.send_signal(signum)
+        out, err = sweep.communicate(timeout=120)
+    finally:
+        if sweep.poll() is None:
+            sweep.kill()
+    assert sweep.returncode == 130, out[-2000:] + err[-2000:]
+    assert not _alive_with(str(res)), "a run outlived its sweep"
+    runs = sacred_run_dirs(str(res))
+    assert len(runs) == 1 and read_run(runs[0])["status"] == "INTERRUPTED"
+    assert glob.glob(os.path.join(runs[0], "models", "*", "checkpoint.pt"))
+    assert "1 of 2 runs did not complete" not in out and "2 of 2 runs did not complete" in out

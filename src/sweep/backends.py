@@ -6,8 +6,11 @@ from __future__ import annotations
 import argparse
 import os
 import shlex
+import signal
 import sys
+import threading
 from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from typing import Any, Protocol
 
 from .job import RunJob, RunResult
@@ -133,14 +136,34 @@ def execute(runs: list[RunSpec], backend: Backend) -> tuple[list[RunResult], boo
         jobs.append(backend.job(run, log))
     results: list[RunResult] = []
     try:
-        for r in backend.run(jobs):
-            print(describe_result(r), flush=True)
-            results.append(r)
+        with sigterm_as_ctrl_c():
+            for r in backend.run(jobs):
+                print(describe_result(r), flush=True)
+                results.append(r)
     except KeyboardInterrupt:
         print(f"decomarl.sweep: interrupted with {len(runs) - len(results)} of {len(runs)} runs not ended",
               file=sys.stderr, flush=True)
         return results, True
     return results, False
+
+
+@contextmanager
+def sigterm_as_ctrl_c() -> Iterator[None]:
+    """While the sweep waits for its runs, SIGTERM (``kill``, a scheduler stopping the job that
+    runs the sweep) stops it as Ctrl-C does: runs not started are dropped, running ones get
+    SIGTERM, save a checkpoint and end INTERRUPTED (resumable), never left orphaned."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def _interrupt(signum: int, frame: Any) -> None:  # noqa: ARG001 - signal handler signature
+        raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGTERM, _interrupt)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 def replace_only(argv: list[str], ids: list[str]) -> list[str]:
@@ -162,7 +185,7 @@ def replace_only(argv: list[str], ids: list[str]) -> list[str]:
 def report(runs: list[RunSpec], results: list[RunResult], rerun: Callable[[list[str]], list[str]],
            interrupted: bool = False, prog: str = "decomarl.sweep") -> int:
     """List the runs that failed or did not end, and the one command that re-runs exactly those.
-    -> the exit code: 0 when every run COMPLETED, 130 after Ctrl-C, else 1."""
+    -> the exit code: 0 when every run COMPLETED, 130 after Ctrl-C or SIGTERM, else 1."""
     done = {r.run.id: r for r in results}
     bad = [r for r in runs if r.id not in done or not done[r.id].ok]
     if not bad:
