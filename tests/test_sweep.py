@@ -1,6 +1,7 @@
 """decomarl.sweep and decomarl.experiment with the local backend: grid × seeds expansion, bad
 input before any run, a failing run listed with the one command that re-runs exactly it, a
-recipe whose second step starts from the first step's run dirs, and the shipped recipes, and a sweep stopped by Ctrl-C or SIGTERM."""
+recipe whose second step starts from the first step's run dirs, the shipped recipes, and a sweep
+stopped by Ctrl-C or SIGTERM."""
 from __future__ import annotations
 
 import glob
