@@ -12,6 +12,7 @@ from decomarl.envs.pistonball import PistonballEnv
 from decomarl.errors import RunError
 from decomarl.learners import q_learner as q_learner_module
 from decomarl.learners.q_learner import QLearner
+from decomarl.modules.agents.transformer_agent import TokenTransformer
 from decomarl.modules.mixers.transformer_mixer import TransformerMixer
 
 from conftest import make_cfg, random_pistonball_return, run_main, train_in_process
@@ -67,11 +68,11 @@ def test_env_without_entities_is_refused_before_the_run_starts(tmp_path):
     assert not (tmp_path / "r").exists()
 
 
-@pytest.mark.parametrize("recurrent", [True, False])
+@pytest.mark.parametrize("variant, recurrent", [("thesis", True), ("standard", True), ("standard", False)])
 @pytest.mark.parametrize("with_hidden", [True, False])
-def test_mixer_is_monotonic_and_mixes_each_step_on_its_own(recurrent, with_hidden):
+def test_mixer_is_monotonic_and_mixes_each_step_on_its_own(variant, recurrent, with_hidden):
     torch.manual_seed(0)
-    mixer = TransformerMixer(state_entity_dim=1, agent_hidden_dim=32, recurrent=recurrent)
+    mixer = TransformerMixer(state_entity_dim=1, agent_hidden_dim=32, recurrent=recurrent, variant=variant)
     B, T, N = 4, 7, 5
     q = (3 * torch.randn(B, T, N)).requires_grad_(True)
     state, hid = torch.randn(B, T, N), (torch.randn(B, T, N, 32) if with_hidden else None)
@@ -86,6 +87,44 @@ def test_mixer_is_monotonic_and_mixes_each_step_on_its_own(recurrent, with_hidde
     out2 = mixer(q2, state, hid)
     assert not torch.allclose(out2[:, 0], q_tot[:, 0])
     torch.testing.assert_close(out2[:, 1:], q_tot[:, 1:])
+
+
+def test_thesis_attention_by_hand():
+    """The thesis variant's blocks: heads ``embed`` wide, bias-free q/k/v, softmax(q kᵀ/√E) v, and
+    every block's keys and values from the first block's input (not from the previous block)."""
+    torch.manual_seed(0)
+    E, H, M, L = 6, 2, 3, 4
+    net = TokenTransformer(E, H, blocks=2, ff_mult=2, variant="thesis")
+    x0 = torch.randn(M, L, E)
+
+    def block(b, x, m):
+        q = (x @ b.q.weight.t()).view(M, L, H, E)
+        k, v = (m @ b.kv.weight.t()).view(M, L, 2, H, E).unbind(2)
+        att = torch.softmax(torch.einsum("mlhe,mjhe->mhlj", q, k) / E ** 0.5, dim=-1)
+        heads = torch.einsum("mhlj,mjhe->mlhe", att, v).reshape(M, L, H * E)
+        y = torch.nn.functional.layer_norm(x + heads @ b.out.weight.t() + b.out.bias, (E,),
+                                           b.norm1.weight, b.norm1.bias)
+        ff = torch.relu(y @ b.ff1.weight.t() + b.ff1.bias) @ b.ff2.weight.t() + b.ff2.bias
+        return torch.nn.functional.layer_norm(y + ff, (E,), b.norm2.weight, b.norm2.bias)
+
+    want = block(net.layers[1], block(net.layers[0], x0, x0), x0)
+    torch.testing.assert_close(net(x0), want, rtol=1e-5, atol=1e-5)
+    standard_keys = block(net.layers[1], block(net.layers[0], x0, x0), block(net.layers[0], x0, x0))
+    assert not torch.allclose(net(x0), standard_keys, atol=1e-3)
+
+
+def test_thesis_mixer_reads_its_weights_from_the_tokens():
+    """W1[a] = |ĥ^a|, b1 = ŵ^{b1}, W2 = |ŵ^{W2}|, b2 = relu(lin(ŵ^{b2})) at the first step (w_0 = 0)."""
+    torch.manual_seed(1)
+    mixer = TransformerMixer(state_entity_dim=1, agent_hidden_dim=8, embed=8, heads=2, blocks=1, variant="thesis")
+    N, k = 3, 4
+    q, state, hid = torch.randn(2, 1, N), torch.randn(2, 1, k), torch.randn(2, 1, N, 8)
+    tokens = torch.cat([hid[:, 0], torch.zeros(2, 3, 8), mixer.embed_state(state[:, 0].unsqueeze(-1))], dim=1)
+    out = mixer.transformer(tokens)
+    w1, b1, w2 = out[:, :N].abs(), out[:, N], out[:, N + 1].abs()
+    b2 = torch.relu(mixer.b2(out[:, N + 2]))
+    want = (torch.nn.functional.elu(torch.einsum("mn,mne->me", q[:, 0], w1) + b1) * w2).sum(-1, keepdim=True) + b2
+    torch.testing.assert_close(mixer(q, state, hid)[:, 0], want)
 
 
 def test_monotonicity_check_can_fail_without_abs(monkeypatch):

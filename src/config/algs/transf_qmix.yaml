@@ -15,6 +15,7 @@ transf_embed: 32         # int [1, inf) | token size of the transformer agent an
 transf_heads: 4          # int [1, inf) | attention heads
 transf_blocks: 2         # int [1, inf) | transformer blocks
 transf_ff_mult: 4        # int [1, inf) | feed-forward width = transf_ff_mult × transf_embed
+transf_variant: thesis   # {thesis, standard} | thesis: the TransfQMIX code the thesis ran (heads embed-wide, keys from the first block's input, the mixer's tokens read as its weights); standard: heads of embed/heads features, self-attention per block, linear read-outs
 transf_mixer_recurrent: true  # bool | the mixer's weight tokens carry over time steps (thesis); false: learned constant tokens, all steps in one batch
 td_lambda: 0.6
 lr: 0.0005

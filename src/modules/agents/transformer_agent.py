@@ -27,46 +27,70 @@ class TransformerConfigError(RunError, ValueError):
     ``main.py`` prints it without a traceback)."""
 
 
-class _Block(nn.Module):
-    """x ← LN(x + MHA(x)); x ← LN(x + W_2 relu(W_1 x)) (post-norm, as the TransfQMIX code)."""
+VARIANTS = ("thesis", "standard")
 
-    def __init__(self, embed: int, heads: int, ff_mult: int) -> None:
+
+class _Block(nn.Module):
+    """x ← LN(x + MHA(queries of x, keys and values of m)); x ← LN(x + W_2 relu(W_1 x)) (post-norm).
+
+    ``standard``: heads of ``embed / heads`` features, one projection of x for queries, keys and
+    values (m = x). ``thesis`` (the TransfQMIX code the thesis ran): every head ``embed`` wide,
+    bias-free projections, and the keys and values of every block from the first block's input m.
+    """
+
+    def __init__(self, embed: int, heads: int, ff_mult: int, variant: str) -> None:
         super().__init__()
         self.heads = heads
-        self.qkv = nn.Linear(embed, 3 * embed)
-        self.out = nn.Linear(embed, embed)
+        self.head_dim = embed if variant == "thesis" else embed // heads
+        width = heads * self.head_dim
+        if variant == "thesis":
+            self.qkv = None
+            self.q, self.kv = nn.Linear(embed, width, bias=False), nn.Linear(embed, 2 * width, bias=False)
+        else:
+            self.qkv = nn.Linear(embed, 3 * embed)
+        self.out = nn.Linear(width, embed)
         self.norm1, self.norm2 = nn.LayerNorm(embed), nn.LayerNorm(embed)
         self.ff1, self.ff2 = nn.Linear(embed, ff_mult * embed), nn.Linear(ff_mult * embed, embed)
 
-    def forward(self, x: torch.Tensor) -> torch.Tensor:
-        M, L, E = x.shape
-        q, k, v = self.qkv(x).view(M, L, 3, self.heads, E // self.heads).permute(2, 0, 3, 1, 4)
+    def forward(self, x: torch.Tensor, memory: torch.Tensor) -> torch.Tensor:
+        M, L, _ = x.shape
+        H, d = self.heads, self.head_dim
+        if self.qkv is not None:
+            q, k, v = self.qkv(x).view(M, L, 3, H, d).permute(2, 0, 3, 1, 4)
+        else:
+            q = self.q(x).view(M, L, H, d).transpose(1, 2)
+            k, v = self.kv(memory).view(M, memory.shape[1], 2, H, d).permute(2, 0, 3, 1, 4)
         att = F.scaled_dot_product_attention(q, k, v)  # softmax(q kᵀ / √d) v per head: (M, H, L, d)
-        x = self.norm1(x + self.out(att.transpose(1, 2).reshape(M, L, E)))
+        x = self.norm1(x + self.out(att.transpose(1, 2).reshape(M, L, H * d)))
         return self.norm2(x + self.ff2(F.relu(self.ff1(x))))
 
 
 class TokenTransformer(nn.Module):
-    """``blocks`` post-norm encoder blocks: multi-head self-attention, add & norm, ReLU MLP of
-    width ``ff_mult · embed``, add & norm (no dropout, no positional encoding: tokens are a set)."""
+    """``blocks`` post-norm encoder blocks: multi-head attention, add & norm, ReLU MLP of width
+    ``ff_mult · embed``, add & norm (no dropout, no positional encoding: tokens are a set). The
+    ``variant`` (``_Block``) says how the heads and the keys are formed."""
 
-    def __init__(self, embed: int, heads: int, blocks: int, ff_mult: int) -> None:
+    def __init__(self, embed: int, heads: int, blocks: int, ff_mult: int, variant: str = "thesis") -> None:
         super().__init__()
-        if embed % heads:
+        if variant not in VARIANTS:
+            raise TransformerConfigError(f"transf_variant: must be one of {', '.join(VARIANTS)}, got {variant!r}")
+        if variant == "standard" and embed % heads:
             raise TransformerConfigError(f"transf_embed: must be a multiple of transf_heads ({heads}), got {embed}")
-        self.layers = nn.ModuleList(_Block(embed, heads, ff_mult) for _ in range(blocks))
+        self.variant = variant
+        self.layers = nn.ModuleList(_Block(embed, heads, ff_mult, variant) for _ in range(blocks))
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         """``(M, L, E)`` -> ``(M, L, E)``."""
+        memory = x
         for layer in self.layers:
-            x = layer(x)
+            x = layer(x, memory if self.variant == "thesis" else x)
         return x
 
 
-def transformer_sizes(cfg: Any) -> dict[str, int]:
+def transformer_sizes(cfg: Any) -> dict[str, Any]:
     """The ``transf_*`` config keys as constructor arguments (the agent and the mixer share them)."""
     return {"embed": int(cfg.transf_embed), "heads": int(cfg.transf_heads), "blocks": int(cfg.transf_blocks),
-            "ff_mult": int(cfg.transf_ff_mult)}
+            "ff_mult": int(cfg.transf_ff_mult), "variant": str(cfg.transf_variant)}
 
 
 @agents.register("transformer")
@@ -75,14 +99,14 @@ class TransformerAgent(nn.Module):
     observation of ``k`` entities of ``z`` features, then the last action's one-hot if used."""
 
     def __init__(self, entity_dim: int, n_actions: int, n_agents: int, last_action: bool = True,
-                 embed: int = 32, heads: int = 4, blocks: int = 2, ff_mult: int = 4) -> None:
+                 embed: int = 32, heads: int = 4, blocks: int = 2, ff_mult: int = 4, variant: str = "thesis") -> None:
         super().__init__()
         self.entity_dim, self.n_actions, self.hidden_dim = entity_dim, n_actions, embed
         self.n_agents = n_agents  # only for init_hidden: not in the state dict
         self.last_action = last_action
         self.embed_entity = nn.Linear(entity_dim, embed)  # Emb^O (eq. 48)
         self.embed_action = nn.Linear(n_actions, embed) if last_action else None
-        self.transformer = TokenTransformer(embed, heads, blocks, ff_mult)
+        self.transformer = TokenTransformer(embed, heads, blocks, ff_mult, variant)
         self.q_head = nn.Linear(embed, n_actions)
 
     @classmethod

@@ -1,16 +1,21 @@
 """TransfQMIX's transformer mixer (thesis §5.4): the mixing weights are read from tokens.
 
 Tokens at step t: ``X_t = [h_t^1, …, h_t^N, w^{b1}_{t-1}, w^{W2}_{t-1}, w^{b2}_{t-1}, e_1, …, e_k]``:
-the agents' hidden tokens (projected), three weight tokens and the state entities
-``e_i = ent_i · Emb^S`` (eq. 51). After the transformer, with linear read-outs:
+the agents' hidden tokens, three weight tokens and the state entities ``e_i = ent_i · Emb^S``
+(eq. 51). After the transformer (hats: refined tokens),
 
-    W1[a] = |lin(ĥ^a)| (1 × E per agent),  b1 = lin(ŵ^{b1}),  W2 = |lin(ŵ^{W2})|,  b2 = lin(ŵ^{b2})
     Q_tot = elu(Q_A W1 + b1) W2 + b2   (eq. 52 with QMIX's ELU, eq. 42; |·| keeps ∂Q_tot/∂Q_a ≥ 0)
 
-With ``recurrent`` the refined weight tokens ŵ are the next step's w (w_0 = 0 plus a learned
-token-type vector, so the three differ); otherwise every step reads the learned vectors alone
-and all steps run as one batch. No parameter depends on N or k. Without agent hidden states
-(``agent_hidden=None``) each agent token is one learned vector: W1 then weighs all agents alike.
+``variant: thesis`` (the TransfQMIX code the thesis ran): the tokens are the weights,
+W1[a] = |ĥ^a|, b1 = ŵ^{b1}, W2 = |ŵ^{W2}|, b2 = relu(lin(ŵ^{b2})); the agents' hidden tokens
+enter as they are and w_0 = 0 (so the three weight tokens stay equal, as there). ``standard``:
+linear read-outs W1[a] = |lin(ĥ^a)|, b1 = lin(ŵ^{b1}), W2 = |lin(ŵ^{W2})|, b2 = lin(ŵ^{b2}), the
+hidden tokens projected, and a learned token-type vector added to each weight token.
+
+With ``recurrent`` the refined weight tokens ŵ are the next step's w; otherwise every step reads
+the learned vectors alone (``standard`` only) and all steps run as one batch. No parameter
+depends on N or k. Without agent hidden states (``agent_hidden=None``) each agent token is one
+learned vector: W1 then weighs all agents alike.
 """
 from __future__ import annotations
 
@@ -32,16 +37,25 @@ class TransformerMixer(nn.Module):
     takes_agent_hidden = True  # the Q-learner passes the agents' hidden tokens
 
     def __init__(self, state_entity_dim: int, agent_hidden_dim: int, embed: int = 32, heads: int = 4,
-                 blocks: int = 2, ff_mult: int = 4, recurrent: bool = True) -> None:
+                 blocks: int = 2, ff_mult: int = 4, recurrent: bool = True, variant: str = "thesis") -> None:
         super().__init__()
-        self.entity_dim, self.embed, self.recurrent = state_entity_dim, embed, recurrent
+        if variant == "thesis" and not recurrent:
+            raise TransformerConfigError("transf_mixer_recurrent: false needs transf_variant: standard (the thesis's "
+                                         "mixer carries its weight tokens over time)")
+        if variant == "thesis" and agent_hidden_dim != embed:
+            raise TransformerConfigError(f"transf_variant: thesis reads the agents' hidden tokens as mixing weights: "
+                                         f"their size ({agent_hidden_dim}) must equal transf_embed ({embed})")
+        self.entity_dim, self.embed, self.recurrent, self.variant = state_entity_dim, embed, recurrent, variant
         self.embed_state = nn.Linear(state_entity_dim, embed)  # Emb^S (eq. 51)
-        self.embed_hidden = nn.Linear(agent_hidden_dim, embed)
         self.agent_token = nn.Parameter(torch.zeros(embed))  # stands for h^a when none is given
-        self.weight_tokens = nn.Parameter(0.1 * torch.randn(3, embed))  # b1, W2, b2 token types
-        self.transformer = TokenTransformer(embed, heads, blocks, ff_mult)
-        self.w1, self.b1 = nn.Linear(embed, embed), nn.Linear(embed, embed)
-        self.w2, self.b2 = nn.Linear(embed, embed), nn.Linear(embed, 1)
+        self.transformer = TokenTransformer(embed, heads, blocks, ff_mult, variant)
+        if variant == "thesis":
+            self.b2 = nn.Linear(embed, 1)
+        else:
+            self.embed_hidden = nn.Linear(agent_hidden_dim, embed)
+            self.weight_tokens = nn.Parameter(0.1 * torch.randn(3, embed))  # b1, W2, b2 token types
+            self.w1, self.b1 = nn.Linear(embed, embed), nn.Linear(embed, embed)
+            self.w2, self.b2 = nn.Linear(embed, embed), nn.Linear(embed, 1)
 
     @classmethod
     def check_env(cls, info: EnvInfo, cfg: Any) -> None:  # noqa: ARG003 - the config check's signature
@@ -61,8 +75,12 @@ class TransformerMixer(nn.Module):
 
     def _mix(self, qs: torch.Tensor, out: torch.Tensor, n: int) -> torch.Tensor:
         """``qs (M, N)`` and refined tokens ``out (M, L, E)`` -> ``Q_tot (M, 1)`` (eq. 52)."""
-        w1 = self.w1(out[:, :n]).abs()  # (M, N, E)
-        b1, w2, b2 = self.b1(out[:, n]), self.w2(out[:, n + 1]).abs(), self.b2(out[:, n + 2])
+        if self.variant == "thesis":
+            w1, b1, w2 = out[:, :n].abs(), out[:, n], out[:, n + 1].abs()  # (M, N, E), (M, E), (M, E)
+            b2 = F.relu(self.b2(out[:, n + 2]))
+        else:
+            w1 = self.w1(out[:, :n]).abs()
+            b1, w2, b2 = self.b1(out[:, n]), self.w2(out[:, n + 1]).abs(), self.b2(out[:, n + 2])
         hidden = F.elu(torch.bmm(qs.unsqueeze(1), w1).squeeze(1) + b1)  # (M, E)
         return (hidden * w2).sum(-1, keepdim=True) + b2
 
@@ -73,14 +91,15 @@ class TransformerMixer(nn.Module):
         if agent_hidden is None:
             agents_tok = self.agent_token.expand(B, T, N, self.embed)
         else:
-            agents_tok = self.embed_hidden(agent_hidden)  # (B, T, N, E)
+            agents_tok = agent_hidden if self.variant == "thesis" else self.embed_hidden(agent_hidden)  # (B, T, N, E)
         if not self.recurrent:  # every step at once
             w = self.weight_tokens.expand(B, T, 3, self.embed)
             x = torch.cat([agents_tok, w, ents], dim=2).flatten(0, 1)
             return self._mix(agent_qs.reshape(B * T, N), self.transformer(x), N).view(B, T, 1)
+        token_type = 0 if self.variant == "thesis" else self.weight_tokens
         w, outs = agent_qs.new_zeros(B, 3, self.embed), []  # w_0 = 0
         for a_t, e_t, q_t in zip(agents_tok.unbind(1), ents.unbind(1), agent_qs.unbind(1)):
-            out = self.transformer(torch.cat([a_t, w + self.weight_tokens, e_t], dim=1))
+            out = self.transformer(torch.cat([a_t, w + token_type, e_t], dim=1))
             outs.append(self._mix(q_t, out, N))
             w = out[:, N:N + 3]  # ŵ_t carries to step t + 1
         return torch.stack(outs, dim=1)
