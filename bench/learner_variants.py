@@ -4,7 +4,7 @@ Each variant is timed as median wall ms and median *process CPU* ms over --reps 
 far less disturbed by other jobs on a loaded machine when torch uses 1 thread; with 2 threads CPU
 time counts both threads, so compare wall there).
 
-    python bench/learner_variants.py --reps 7 [--only gru,update,...] [--compile]
+    python bench/learner_variants.py --reps 7 [--only update,parts,gru,bf16,compile,threads]
 """
 from __future__ import annotations
 
@@ -192,7 +192,7 @@ def main() -> None:
 
     L.load_state_dict(snapshot)
     if want("threads"):
-        print("threads (wall is what matters; machine has 2 cores, one busy with another job):")
+        print("threads (compare wall: CPU time counts both threads):")
         for n in (1, 2):
             torch.set_num_threads(n)
             show(f"learner.train, torch.set_num_threads({n})", timeit(update))

@@ -74,7 +74,7 @@ def main() -> None:
     row("adapter env.step (15 AEC steps + _observe)", per_call_us(env_step, args.steps, args.reps))
     row("adapter _observe", per_call_us(env._observe, args.steps, args.reps))
     row("adapter get_obs + get_state (copies)", per_call_us(lambda: (env.get_obs(), env.get_state()), args.steps, args.reps))
-    row("env.get_avail_actions (builds EnvInfo each call)", per_call_us(env.get_avail_actions, args.steps, args.reps))
+    row("env.get_avail_actions (copy of a cached array)", per_call_us(env.get_avail_actions, args.steps, args.reps))
     row("env.get_env_info", per_call_us(env.get_env_info, args.steps, args.reps))
     u = env._raw
     row("  _observe part: np.fromiter piston y positions",
@@ -86,7 +86,7 @@ def main() -> None:
     mac.init_hidden(1)
     obs_t = torch.from_numpy(rec.obs[0]).unsqueeze(0)
     av_t = torch.from_numpy(rec.avail[0]).unsqueeze(0)
-    row("torch.from_numpy(obs/avail).unsqueeze x2 + .numpy()",
+    row("torch.from_numpy(obs/avail).unsqueeze x2",
         per_call_us(lambda: (torch.from_numpy(rec.obs[0]).unsqueeze(0), torch.from_numpy(rec.avail[0]).unsqueeze(0)),
                     args.steps, args.reps))
     row("mac.select_actions, training (ε>0: multinomial + rand)",
