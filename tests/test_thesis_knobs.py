@@ -10,7 +10,7 @@ import torch
 
 from decomarl.envs.pistonball import PistonballEnv
 from decomarl.learners.q_learner import QLearner
-from decomarl.registry import controllers, learners
+from decomarl.registry import controllers, learners, runners
 from decomarl.runners.episode_runner import test_seeds as seeds_of
 from decomarl.utils.schedules import sigma_schedule
 
@@ -128,7 +128,6 @@ def test_test_seeding_first_runs_the_episodes_one_after_another_on_one_env():
     """The parallel runner's test phase with test_seeding first equals one env reset with
     test_seed once and then reset unseeded (the thesis's test loop); with test_seeding each,
     the episodes after the first differ (other seeds)."""
-    from decomarl.registry import runners
     from decomarl.runners.make_env import make_env
     results, mac = {}, None
     for seeding in ("first", "each"):
@@ -189,26 +188,31 @@ def test_test_seed_null_starts_from_the_run_seed():
 
 
 class _ClockRecorder:
-    """A controller that records the t_env each action is chosen at (all pistons down)."""
+    """A controller that records the t_env each action is chosen at (all pistons down: discrete 0,
+    or a continuous action of 0)."""
 
-    def __init__(self, n_agents: int) -> None:
-        self.n_agents, self.seen = n_agents, []
+    def __init__(self, n_agents: int, action_dims: int | None) -> None:
+        self.n_agents, self.action_dims, self.seen = n_agents, action_dims, []
 
     def init_hidden(self, batch_size: int) -> None:
         pass
 
     def select_actions(self, obs, avail, t_env, test_mode):
         self.seen.append((t_env, test_mode))
-        return torch.zeros(obs.shape[0], self.n_agents, dtype=torch.long)
+        if self.action_dims is None:
+            return torch.zeros(obs.shape[0], self.n_agents, dtype=torch.long)
+        return torch.zeros(obs.shape[0], self.n_agents, self.action_dims)
 
 
+@pytest.mark.parametrize("alg, env", [("qmix", "pistonball"), ("jad3", "pistonball_continuous")],
+                         ids=["episode_runner", "parallel_runner"])
 @pytest.mark.parametrize("clock", ["episode", "step"])
-def test_exploration_clock_is_read_per_episode_or_per_step(clock):
-    from decomarl.runners.episode_runner import EpisodeRunner
-    cfg = make_cfg("qmix", "pistonball", {"env_args.n_pistons": 3, "exploration_clock": clock, "test_nepisode": 1})
-    runner = EpisodeRunner(cfg)
+def test_exploration_clock_is_read_per_episode_or_per_step(alg, env, clock):
+    cfg = make_cfg(alg, env, {"env_args.n_pistons": 3, "exploration_clock": clock, "test_nepisode": 1,
+                              "batch_size_run": 1})
+    runner = runners.get(cfg.runner)(cfg)
     try:
-        mac = _ClockRecorder(3)
+        mac = _ClockRecorder(3, None if runner.info.action_type == "discrete" else runner.info.n_actions)
         runner.setup(mac)
         runner.run(test_mode=False)
         first_length = runner.t_env

@@ -42,7 +42,7 @@ buffer_size: 1000        # int [1, inf) | episodes or transitions kept (at least
 learning_starts: 0       # int [0, inf) | no learner updates before this many env steps (beside start_steps' random actions)
 updates_per_round: 0     # int [0, inf) | learner updates after each collection round; 0: one per new episode/transition
 update_schedule: round   # {round, episode} | round: a round's updates right after it; episode: saved up until an episode ends (the thesis's code)
-exploration_clock: episode  # {episode, step} | the env-step count ε/σ schedules read during a training episode of the episode runner: episode: the count when the episode began (it grows when the episode ends); step: the count at each step (the thesis's code where increase_step_counter is absent)
+exploration_clock: episode  # {episode, step} | the env-step count the ε/σ schedules and start_steps read while an episode (a parallel round) is collected: episode: the count when it began (the thesis's increase_step_counter: false); step: the count at each step
 lr: 0.001                # float (0, inf) | learning rate
 optimizer_epsilon: 1.0e-8 # float (0, inf) | Adam's ε (PyTorch's default); continuous methods: actor_/critic_optimizer_epsilon override it
 grad_norm_clip: 0.5      # float (0, inf) | max gradient norm

@@ -65,9 +65,12 @@ class ParallelRunner:
         returns, lengths = np.zeros(n), np.zeros(n, dtype=np.int64)
         record: list[tuple] = []
         steps: list[np.ndarray] = []  # the env ids of each recorded step
+        t_round = self.t_env  # exploration_clock: episode reads the count the round began at
+        per_step = test_mode or self.cfg.exploration_clock == "step"
         while active.any():
             ids = np.flatnonzero(active)
-            actions = self.mac.select_actions(torch.from_numpy(feats[ids]), None, self.t_env, test_mode).numpy()
+            t = self.t_env if per_step else t_round
+            actions = self.mac.select_actions(torch.from_numpy(feats[ids]), None, t, test_mode).numpy()
             if not np.isfinite(actions).all():
                 raise NonFiniteError(f"non-finite action from the actor at t_env {self.t_env}"
                                      f"{' (test episode)' if test_mode else ''}; run stopped")

@@ -28,3 +28,4 @@ lr: 0.001
 batch_size: 256
 buffer_size: 100000
 grad_norm_clip: 500.0
+exploration_clock: step   # ε/σ and start_steps read the count at each env step (the saved configuration's counter)

@@ -37,3 +37,4 @@ critic_grad_norm_clip: 50.0  # float (0, inf) | critic (+ mixer) max gradient no
 target_tau: 0.005        # float (0, 1] | Polyak step of the target networks
 batch_size: 100          # int [1, inf) | transitions per update
 compile: true            # bool | critic and actor losses as torch.compile graphs (~1.4x faster updates; 5-30 s to compile at the start)
+exploration_clock: step   # ε/σ and start_steps read the count at each env step (the saved configuration's counter)

@@ -25,3 +25,4 @@ target_noise_clip: 1.0   # float [0, inf) | c: the target noise is clipped to [-
 critic_clip_per_approximation: false   # bool | clip each critic+mixer approximation's gradient norm on its own; false: one clip over both (the thesis's code)
 actor_grad_norm_clip: 500.0
 critic_grad_norm_clip: 500.0
+exploration_clock: episode   # σ and start_steps read the count at each episode's start (increase_step_counter: false in the saved configuration)

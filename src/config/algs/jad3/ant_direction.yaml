@@ -26,3 +26,4 @@ critic_optimizer_epsilon: null
 buffer_size: 1000000
 sigma_schedule: zero_plus_start
 test_nepisode: 20
+exploration_clock: episode   # the count at each round's start, as the saved configuration (increase_step_counter: false)

@@ -18,3 +18,4 @@ policy_delay: 1
 policy_delay_first: false
 sigma_schedule: zero
 start_steps: 0
+exploration_clock: step   # the count at each env step (the 2x2 configurations' counter)

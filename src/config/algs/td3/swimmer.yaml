@@ -17,3 +17,4 @@ sigma_schedule: zero
 start_steps: 0
 target_sigma_finish: 0.2
 target_sigma_start: 0.2
+exploration_clock: step   # the count at each env step (the 2x2 configurations' counter)
