@@ -59,6 +59,14 @@ def _inner_env_info(cfg: Mapping[str, Any]) -> EnvInfo | None:
         env.close()
 
 
+def q_at(agent: Any, x: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
+    """Q(x, u) for one joint action per row: the agent's ``q_of`` where it has one (reading only
+    those actions' output weights), else its full output gathered."""
+    if hasattr(agent, "q_of"):
+        return agent.q_of(x, actions)
+    return agent(x).gather(-1, actions.unsqueeze(-1)).squeeze(-1)
+
+
 def _fits(n_joint: int, input_dim: int, cfg: Mapping[str, Any]) -> bool:
     try:
         check_joint_fits(n_joint, input_dim, cfg)
@@ -127,13 +135,13 @@ class DQNLearner:
             self.reward_stats.update(reward)
             reward = self.reward_stats.standardise(reward)  # r̃ = r / σ_r (no shift)
         with torch.no_grad():
-            q_next_target = self.target_agent(s_next)  # Q(s', ·; φ_targ): (B, A)
             if self.cfg.double_q:
-                best = self.mac.agent(s_next).argmax(-1, keepdim=True)  # u* = argmax_u' Q(s', u'; φ)
+                best = self.mac.agent(s_next).argmax(-1)  # u* = argmax_u' Q(s', u'; φ)
+                q_next_target = q_at(self.target_agent, s_next, best)  # Q(s', u*; φ_targ): (B,)
             else:
-                best = q_next_target.argmax(-1, keepdim=True)
+                q_next_target = self.target_agent(s_next).max(-1).values
             # σ_G · Q(s', u*; φ_targ), with σ_G from before this batch: the network's units so far
-            next_q = q_next_target.gather(-1, best).squeeze(-1) * self.return_scale()
+            next_q = q_next_target * self.return_scale()
             y = td_target(reward, batch.terminated, next_q, self.gamma)  # r̃ + γ (1 − terminated) ...
             if self.return_stats is not None:
                 if self.cfg.return_scale_from == "targets":
@@ -145,7 +153,7 @@ class DQNLearner:
 
     def train(self, batch: TransitionBatch, t_env: int) -> dict[str, float]:
         y = self.targets(batch)  # ỹ = (r̃ + γ (1 − terminated) σ_G Q(s', u*; φ_targ)) / σ_G
-        q_taken = self.mac.agent(batch.obs[:, 0]).gather(-1, batch.actions[:, :1]).squeeze(-1)  # Q(s, u; φ)
+        q_taken = q_at(self.mac.agent, batch.obs[:, 0], batch.actions[:, 0])  # Q(s, u; φ)
         loss = (q_taken - y).pow(2).mean()  # L(φ) = mean (Q(s, u; φ) − ỹ)²
         grad_norm = grad_step(self.optimiser, self.params, loss, self.cfg.grad_norm_clip)
         self.n_updates += 1

@@ -20,8 +20,18 @@ class MLPQ(nn.Module):
         self.fc2 = nn.Linear(hidden_dim, hidden_dim)
         self.fc3 = nn.Linear(hidden_dim, n_actions)
 
+    def features(self, inputs: torch.Tensor) -> torch.Tensor:
+        """The last hidden layer: ``(..., in) -> (..., hidden)``."""
+        return F.relu(self.fc2(F.relu(self.fc1(inputs))))
+
     def forward(self, inputs: torch.Tensor) -> torch.Tensor:
-        return self.fc3(F.relu(self.fc2(F.relu(self.fc1(inputs)))))
+        return self.fc3(self.features(inputs))
+
+    def q_of(self, inputs: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
+        """Q(x, u) of one action per row, ``actions (...)`` long -> ``(...)``: only those actions'
+        output weights are read (a joint-action head has n_actions ** n_agents of them), so it
+        costs a fraction of ``forward(x).gather(u)``, which it equals up to float rounding."""
+        return (self.features(inputs) * self.fc3.weight[actions]).sum(-1) + self.fc3.bias[actions]
 
 
 def mlp_q_floats(input_dim: int, n_actions: int, hidden_dim: int) -> int:
