@@ -443,3 +443,15 @@ def test_dqn_beats_a_random_policy_on_five_pistons():
     result, logger = train_in_process(cfg)
     assert result["t_env"] >= LEARN["t_max"] and "return_std" in logger.recent
     assert result["test_return_mean"] > baseline + MARGIN, (result, baseline)
+
+
+def test_q_of_reads_only_the_chosen_actions_and_equals_the_full_head():
+    """MLPQ.q_of(x, u) = forward(x)[u], and its gradient reaches only the chosen actions' output rows."""
+    from decomarl.modules.agents.mlp_q import MLPQ
+    torch.manual_seed(0)
+    net = MLPQ(6, 1024, hidden_dim=16)
+    x, u = torch.randn(8, 6), torch.randint(0, 1024, (8,))
+    torch.testing.assert_close(net.q_of(x, u), net(x).gather(-1, u.unsqueeze(-1)).squeeze(-1))
+    net.q_of(x, u).sum().backward()
+    touched = net.fc3.weight.grad.abs().sum(-1) > 0
+    assert set(torch.nonzero(touched).flatten().tolist()) <= set(u.tolist())
