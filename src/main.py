@@ -9,6 +9,7 @@ run.json); SIGTERM / SIGINT end it with a checkpoint, status INTERRUPTED and exi
 """
 from __future__ import annotations
 
+import copy
 import os
 import signal
 import sys
@@ -87,6 +88,23 @@ def _flatten(d: dict[str, Any], prefix: str = "") -> dict[str, Any]:
     return out
 
 
+def with_new_keys(layers: dict[str, Any], cfg: dict[str, Any]) -> dict[str, Any]:
+    """``layers`` plus every key of the merged config ``cfg`` that no layer has, e.g. ``with
+    env_args.kwargs.n_walkers=3`` under a YAML ``kwargs: null``: Sacred changes keys its config
+    has but refuses to add one (ConfigAddedError), so it gets them with their values up front."""
+    out = copy.deepcopy(layers)
+
+    def fill(dst: dict[str, Any], src: dict[str, Any]) -> None:
+        for k, v in src.items():
+            if isinstance(v, dict) and isinstance(dst.get(k), dict):
+                fill(dst[k], v)
+            elif k not in dst or (dst[k] is None and isinstance(v, dict)):
+                dst[k] = copy.deepcopy(v)
+
+    fill(out, cfg)
+    return out
+
+
 def make_experiment(alg: str, env: str, layers: dict[str, Any]) -> Experiment:
     ex = Experiment("decomarl", save_git_info=False)
     ex.captured_out_filter = apply_backspaces_and_linefeeds
@@ -158,7 +176,7 @@ def main(argv: list[str]) -> int:
     except (ConfigError, RegistryError, ValueError, FileNotFoundError) as e:
         print(f"decomarl: error: {e}", file=sys.stderr)
         return 2
-    ex = make_experiment(alg, env, layers)
+    ex = make_experiment(alg, env, with_new_keys(layers, cfg))
     ex.observers.extend(observers)
     return run_sacred(ex, [argv[0], *rest], normalise=lambda u: command_line_values(alg, env, u))
 

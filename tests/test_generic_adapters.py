@@ -6,6 +6,7 @@ import json
 import sys
 import types
 import warnings
+from pathlib import Path
 
 import gymnasium
 import numpy as np
@@ -14,7 +15,7 @@ from gymnasium import spaces
 from pettingzoo import ParallelEnv
 from pettingzoo.test import parallel_api_test
 
-from conftest import start_main
+from conftest import run_main, sacred_run_dirs, start_main
 from decomarl.envs.gym_split import GymSplitEnv
 from decomarl.envs.pettingzoo_env import PettingZooEnv
 from decomarl.envs.single_agent_view import SingleAgentView
@@ -421,3 +422,20 @@ def test_gym_split_rng_state_round_trip():
     np.testing.assert_array_equal(fresh.reset()[0], second)
     env.close()
     fresh.close()
+
+
+@pytest.mark.parametrize("args, key, want", [
+    (["--env-config=pettingzoo", "with", "env_args.env=pettingzoo.sisl.multiwalker_v10",
+      "env_args.kwargs.n_walkers=3", "env_args.kwargs.max_cycles=50"], "kwargs", {"n_walkers": 3, "max_cycles": 50}),
+    (["--env-config=gym_split", "with", "env_args.id=HalfCheetah-v5", "env_args.partition=[[0,1,2],[3,4,5]]",
+      "env_args.kwargs.ctrl_cost_weight=0.2", "env_args.max_episode_steps=50"], "kwargs", {"ctrl_cost_weight": 0.2}),
+], ids=["pettingzoo", "gym_split"])
+def test_main_takes_env_kwargs_key_by_key(tmp_path, args, key, want):
+    """``with env_args.kwargs.<name>=<value>`` under a YAML ``kwargs: null`` reaches the env (Sacred
+    would refuse a key its config lacks)."""
+    res = tmp_path / "res"
+    r = run_main(["--config=jad3", *args, "t_max=200", "batch_size_run=1", "test_nepisode=1", "save_model=False",
+                  "use_tqdm=False", f"local_results_path={res}"], cwd=str(tmp_path))
+    assert r.returncode == 0, r.stderr[-2000:]
+    (run,) = sacred_run_dirs(str(res))
+    assert json.loads(Path(run, "config.json").read_text())["env_args"][key] == want
