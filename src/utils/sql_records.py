@@ -158,8 +158,10 @@ class RunSqlObserver(SqlObserver):
 
     def __init__(self, engine: sa.Engine, record: RunRecord, priority: int = RECORD_PRIORITY) -> None:
         self.engine = engine
-        # one session (Sacred's own is thread-local: an event from another thread would not see the run)
-        self.session = sessionmaker(bind=engine)()
+        # one SQLAlchemy handle for every thread (Sacred's own is thread-local: an event from another
+        # thread would not see the run); Sacred's SqlObserver methods read it under their own name
+        self.db = sessionmaker(bind=engine)()
+        self.session = self.db
         self.priority = priority
         self.run = None
         self.lock = Lock()
@@ -173,7 +175,7 @@ class RunSqlObserver(SqlObserver):
                       meta_info: Any, _id: Any) -> Any:
         self.record.save()
         ex_info, host_info = fit_columns(ex_info, host_info)
-        existing = self.session.query(Run).filter_by(run_id=self.record.id).first()
+        existing = self.db.query(Run).filter_by(run_id=self.record.id).first()
         if existing is None:
             super().started_event(ex_info, command, host_info, start_time, config, meta_info, self.record.id)
         else:
@@ -183,7 +185,7 @@ class RunSqlObserver(SqlObserver):
     def _continue(self, run: Any, command: str, host_info: Any, start_time: Any, config: Any) -> None:
         self.run, self.continued = run, True
         self.previous_out = run.captured_out or ""
-        run.host = Host.get_or_create(host_info, self.session)
+        run.host = Host.get_or_create(host_info, self.db)
         run.command, run.config = command, json.dumps(flatten(config))
         run.status, run.heartbeat, run.stop_time, run.fail_trace = "RUNNING", start_time, None, None
         self.save()
@@ -192,14 +194,14 @@ class RunSqlObserver(SqlObserver):
         rid = self.record.id
         if self.continued:
             for name, step in superseded(metrics_by_name, self.trimmed).items():
-                self.session.execute(METRIC.delete().where(
+                self.db.execute(METRIC.delete().where(
                     METRIC.c.run_id == rid, METRIC.c.name == name[:NAME_WIDTH], METRIC.c.step >= step))
         rows = [{"run_id": rid, "name": name[:NAME_WIDTH], "step": int(s), "timestamp": t,
                  "value": float(v) if isinstance(v, numbers.Real) else None}
                 for name, series in metrics_by_name.items()
                 for s, v, t in zip(series["steps"], series["values"], series["timestamps"])]
         if rows:
-            self.session.execute(METRIC.insert(), rows)
+            self.db.execute(METRIC.insert(), rows)
         self.save()
 
     def heartbeat_event(self, info: Any, captured_out: str, beat_time: Any, result: Any) -> None:
@@ -214,9 +216,9 @@ class RunSqlObserver(SqlObserver):
         """Commit; a failed commit is rolled back so that the final status can still be written."""
         with self.lock:
             try:
-                self.session.commit()
+                self.db.commit()
             except Exception:
-                self.session.rollback()
+                self.db.rollback()
                 raise
 
 
