@@ -26,7 +26,7 @@ from ..components.gumbel import gumbel_softmax, mask_unavailable
 from ..envs.base import EnvInfo
 from ..registry import critics, learners
 from .maddpg import own_action_joint
-from .targets import TargetUpdater, grad_step, masked_mse, td_lambda_target
+from .targets import TargetUpdater, adam, grad_step, masked_mse, td_lambda_target
 
 
 def greedy_one_hot(logits: torch.Tensor, avail: torch.Tensor) -> torch.Tensor:
@@ -47,9 +47,8 @@ class MADDPGDiscreteLearner:
                                               hidden_dim=cfg.critic_hidden_dim)
         self.target_mac, self.target_critic = copy.deepcopy(mac), copy.deepcopy(self.critic)
         self.actor_params, self.critic_params = list(mac.parameters()), list(self.critic.parameters())
-        eps = float(cfg.optimizer_epsilon)
-        self.actor_optimiser = torch.optim.Adam(self.actor_params, lr=cfg.lr, eps=eps, foreach=True)
-        self.critic_optimiser = torch.optim.Adam(self.critic_params, lr=cfg.critic_lr, eps=eps, foreach=True)
+        self.actor_optimiser = adam(self.actor_params, cfg.lr, cfg.optimizer_epsilon)
+        self.critic_optimiser = adam(self.critic_params, cfg.critic_lr, cfg.optimizer_epsilon)
         self.update_targets = TargetUpdater(cfg.target_update_mode, cfg.target_update_interval, cfg.target_tau)
         self.generator = torch.Generator().manual_seed(int(cfg.seed) + 1)  # Gumbel noise of the actor loss
         self.n_updates = 0
