@@ -209,7 +209,8 @@ class Experiment:
             loop.returns += rets
             self.buffer.insert(data)
             loop.new_data += runner.t_env - t_before
-            loop.pending_updates = self.updates_earned(data.n_samples, ended=bool(rets))
+            loop.pending_updates = self.updates_earned(data.n_samples, ended=bool(rets),
+                                                       n_terminated=int(np.sum(data.terminated)))
             self.finish_round()
             bar.update(min(runner.t_env, int(cfg.t_max)) - bar.n)
         bar.close()
@@ -222,12 +223,14 @@ class Experiment:
                           f"in {wall:.1f} s; best test return {loop.best_test:.2f}")
         return {**final, "best_test_return_mean": loop.best_test, "wall_clock_s": wall, "t_env": runner.t_env}
 
-    def updates_earned(self, n_samples: int, ended: bool) -> int:
+    def updates_earned(self, n_samples: int, ended: bool, n_terminated: int = 0) -> int:
         """Updates to do after a round of ``n_samples`` new samples (episodes or transitions): one
-        per sample (or ``updates_per_round``); with ``update_schedule: episode`` they are saved up
-        and done when an episode ends (the thesis's code); none before ``learning_starts``."""
+        per sample (or ``updates_per_round``), plus one per episode of the round that terminated
+        (``n_terminated``) with ``extra_update_on_termination``; with ``update_schedule: episode``
+        they are saved up and done when an episode ends (the thesis's code); none before
+        ``learning_starts``."""
         cfg, loop = self.cfg, self.loop
-        n = int(cfg.updates_per_round) or n_samples
+        n = int(cfg.updates_per_round) or n_samples + n_terminated * bool(cfg.extra_update_on_termination)
         if cfg.update_schedule == "episode":
             loop.owed_updates += n
             n, loop.owed_updates = (loop.owed_updates, 0) if ended else (0, loop.owed_updates)

@@ -68,6 +68,9 @@ def _related_keys(cfg: Mapping[str, Any]) -> None:
     if cfg["buffer_size"] < cfg["batch_size"]:
         raise ConfigError(f"buffer_size: {cfg['buffer_size']} is smaller than batch_size {cfg['batch_size']}: "
                           f"the learner could never sample a batch")
+    if cfg.get("extra_update_on_termination") and int(cfg.get("updates_per_round", 0)):
+        raise ConfigError(f"extra_update_on_termination: True adds to the one update per new sample; "
+                          f"it needs updates_per_round: 0, got {cfg['updates_per_round']}")
     if cfg.get("evaluate") and not (cfg.get("checkpoint_path") or cfg.get("transfer_from")):
         raise ConfigError("evaluate: True needs checkpoint_path or transfer_from (a run dir or checkpoint file "
                           "to evaluate)")

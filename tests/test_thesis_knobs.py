@@ -14,7 +14,7 @@ from decomarl.registry import controllers, learners, runners
 from decomarl.runners.episode_runner import test_seeds as seeds_of
 from decomarl.utils.schedules import sigma_schedule
 
-from conftest import RecordingLogger, make_cfg
+from conftest import RecordingLogger, make_cfg, train_in_process
 
 CONT = {"env_args.n_pistons": 3, "compile": False}
 
@@ -228,3 +228,49 @@ def test_exploration_clock_is_read_per_episode_or_per_step(alg, env, clock):
         assert {t for t, _ in mac.seen} == {runner.t_env} and all(test for _, test in mac.seen)
     finally:
         runner.close()
+
+
+@pytest.mark.parametrize("extra", [False, True])
+def test_extra_update_on_termination_counts_the_terminal_slot(extra, monkeypatch):
+    """A real run on Hopper (random actions fall within ~100 steps, so episodes terminate):
+    updates = transitions (+ terminated episodes with the key), as the thesis's L + 1."""
+    import decomarl.run as run_module
+    from decomarl.runners import parallel_runner
+
+    updates, terminated, samples = [], [], []
+    real_get, real_run = run_module.learners.get, parallel_runner.ParallelRunner.run
+
+    def recording(name):
+        class Recording(real_get(name)):
+            def train(self, batch, t_env):
+                updates.append(t_env)
+                return super().train(batch, t_env)
+        return Recording
+
+    def run(self, test_mode=False):
+        data, rets = real_run(self, test_mode)
+        if not test_mode:
+            terminated.append(int(np.sum(data.terminated)))
+            samples.append(data.n_samples)
+        return data, rets
+
+    monkeypatch.setattr(run_module.learners, "get", recording)
+    monkeypatch.setattr(parallel_runner.ParallelRunner, "run", run)
+    cfg = make_cfg("jad3", "gym_split", {"env_args.id": "Hopper-v5", "batch_size": 8, "start_steps": 0,
+                                         "learning_starts": 0, "t_max": 400, "test_nepisode": 1,
+                                         "test_interval": 10_000, "log_interval": 10_000, "use_tqdm": False,
+                                         "save_model": False, "compile": False, "update_schedule": "round", "batch_size_run": 1,
+                                         "updates_per_round": 0,
+                                         "extra_update_on_termination": extra})
+    train_in_process(cfg)
+    assert sum(terminated) >= 2  # the test has episodes to count
+    assert samples[0] >= int(cfg.batch_size)  # so every round's updates happen
+    assert len(updates) == sum(samples) + extra * sum(terminated)
+
+
+def test_extra_update_on_termination_needs_one_update_per_sample():
+    from decomarl.validate import ConfigError, validate
+    cfg = make_cfg("jad3", "pistonball_continuous", {**CONT, "extra_update_on_termination": True,
+                                                      "updates_per_round": 5})
+    with pytest.raises(ConfigError, match="extra_update_on_termination"):
+        validate(dict(cfg))

@@ -41,6 +41,7 @@ batch_size: 20           # int [1, inf) | episodes (recurrent) or transitions (f
 buffer_size: 1000        # int [1, inf) | episodes or transitions kept (at least batch_size)
 learning_starts: 0       # int [0, inf) | no learner updates before this many env steps (beside start_steps' random actions)
 updates_per_round: 0     # int [0, inf) | learner updates after each collection round; 0: one per new episode/transition
+extra_update_on_termination: false  # bool | with updates_per_round 0: one more update for each episode of the round that terminated before its time limit (the thesis's code counts the terminal slot: L + 1 updates after an episode that ends at L)
 update_schedule: round   # {round, episode} | round: a round's updates right after it; episode: saved up until an episode ends (the thesis's code)
 exploration_clock: episode  # {episode, step} | the env-step count the ε/σ schedules and start_steps read while an episode (a parallel round) is collected: episode: the count when it began (the thesis's increase_step_counter: false); step: the count at each step
 lr: 0.001                # float (0, inf) | learning rate

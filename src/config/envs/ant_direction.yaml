@@ -20,3 +20,4 @@ test_interval: 20000
 log_interval: 5000
 save_model_interval: 100000
 buffer_size: 1000000
+extra_update_on_termination: true   # L + 1 updates after an episode that terminated at L (the thesis's Ant files)

@@ -13,12 +13,14 @@ env_args:                 # dict | passed to the env adapter
   ball_friction: 0.3      # float [0, inf) | ball friction
   ball_elasticity: 1.5    # float [0, inf) | ball elasticity
 # As every continuous-Pistonball run of the thesis (its saved configurations, docs/thesis_configs.md
-# §3): all updates after each finished episode, tests of 25 episodes every 1,000 steps on the
-# run's own seed, only the first test episode seeded.
+# §3): all updates after each finished episode (L + 1 of them after an episode that terminated at
+# L, 125 after a full one), tests of 25 episodes every 1,000 steps on the run's own seed, only the
+# first test episode seeded.
 t_max: 100000
 test_interval: 1000
 log_interval: 1000
 test_seed: null
 test_seeding: first
 update_schedule: episode
+extra_update_on_termination: true
 buffer_size: 100000
