@@ -378,14 +378,24 @@ def perturb(*modules, scale: float = 0.5, seed: int = 123) -> None:
                 p.add_(scale * torch.randn(p.shape, generator=g))
 
 
-def _next_values(learner, batch: EpisodeBatch, mac, mixer, double_q: bool) -> torch.Tensor:
-    """max_u' (or double-Q: at argmax_u' of the online Q_a) of ``mac``'s Q_a at t+1, mixed by
-    ``mixer``: (B, T) with a mixer, (B, T, N) without."""
+def _stepped_q(mac, batch: EpisodeBatch, start: int) -> torch.Tensor:
+    """Q_a at steps 1..T by the acting path, one step at a time: the recurrence starts at step
+    ``start`` from the initial hidden state (the last action fed is the real one): (B, T, N, A)."""
+    h, qs = mac.agent.init_hidden(batch.obs.shape[0]), []
+    for t in range(start, T + 1):
+        q, h = mac.agent(mac.build_inputs(batch.obs[:, t], batch.actions[:, t - 1] if t else None), h)
+        qs.append(q)
+    return torch.stack(qs, 1)[:, 1 - start:]
+
+
+def _next_values(learner, batch: EpisodeBatch, mac, mixer, double_q: bool, start: int = 0) -> torch.Tensor:
+    """max_u' (or double-Q: at argmax_u' of the online Q_a) of ``mac``'s Q_a at t+1 (its
+    recurrence from step ``start``), mixed by ``mixer``: (B, T) with a mixer, (B, T, N) without."""
     with torch.no_grad():
         nxt_avail = batch.avail_actions[:, 1:]
-        q_next = mac.q_sequence(batch)[:, 1:].masked_fill(nxt_avail == 0, float("-inf"))
+        q_next = _stepped_q(mac, batch, start).masked_fill(nxt_avail == 0, float("-inf"))
         if double_q:
-            q_online = learner.mac.q_sequence(batch)[:, 1:].masked_fill(nxt_avail == 0, float("-inf"))
+            q_online = _stepped_q(learner.mac, batch, 0).masked_fill(nxt_avail == 0, float("-inf"))
             best = q_online.argmax(-1, keepdim=True)
             assert not (best[0, 0, 0] == 2)  # the unavailable action is never picked
             next_q = q_next.gather(-1, best).squeeze(-1)  # (B, T, N)
@@ -394,25 +404,28 @@ def _next_values(learner, batch: EpisodeBatch, mac, mixer, double_q: bool) -> to
         return mixer(next_q, batch.state[:, 1:]).squeeze(-1) if mixer is not None else next_q
 
 
+@pytest.mark.parametrize("start", [0, 1], ids=["unroll_from_0", "unroll_from_1"])
 @pytest.mark.parametrize("double_q", [True, False], ids=["double_q", "max"])
 @pytest.mark.parametrize("alg", ["qmix", "vdn", "iql"])
-def test_q_learner_target_bootstraps_through_truncation(alg, double_q, monkeypatch):
-    learner, cfg = _learner(alg, double_q=double_q)
+def test_q_learner_target_bootstraps_through_truncation(alg, double_q, start, monkeypatch):
+    learner, cfg = _learner(alg, double_q=double_q, target_unroll_from=start)
     perturb(learner.target_mac, learner.target_mixer)  # φ_targ ≠ φ, so a swap of the two shows
     batch = _batch()
     gamma = 0.9
 
     # the reference target, computed before the update with the learner's own target networks
-    next_v = _next_values(learner, batch, learner.target_mac, learner.target_mixer, double_q)
+    next_v = _next_values(learner, batch, learner.target_mac, learner.target_mixer, double_q, start)
     r = batch.reward if learner.mixer is not None else batch.reward.unsqueeze(-1)
     term = batch.terminated if learner.mixer is not None else batch.terminated.unsqueeze(-1)
     y_ref = r + gamma * (1 - term) * next_v
     # what a learner bootstrapping from the wrong networks (or the other max) would give
     live = (batch.filled * (1 - batch.terminated)).bool()  # steps that bootstrap
-    wrong = {"online mac": _next_values(learner, batch, learner.mac, learner.target_mixer, double_q),
-             "other max": _next_values(learner, batch, learner.target_mac, learner.target_mixer, not double_q)}
+    wrong = {"online mac": _next_values(learner, batch, learner.mac, learner.target_mixer, double_q, start),
+             "other max": _next_values(learner, batch, learner.target_mac, learner.target_mixer, not double_q, start),
+             "other unroll start": _next_values(learner, batch, learner.target_mac, learner.target_mixer, double_q,
+                                                1 - start)}
     if learner.mixer is not None and alg == "qmix":
-        wrong["online mixer"] = _next_values(learner, batch, learner.target_mac, learner.mixer, double_q)
+        wrong["online mixer"] = _next_values(learner, batch, learner.target_mac, learner.mixer, double_q, start)
     for name, v in wrong.items():
         assert not torch.allclose(v[live], next_v[live], atol=1e-3), f"the test cannot tell {name} apart"
 

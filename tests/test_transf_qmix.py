@@ -58,6 +58,15 @@ def test_env_without_entities_is_a_one_line_error():
         DiscreteController(pistonball_info(5), make_cfg("transf_qmix", overrides={"agent_groups": "individual"}))
 
 
+def test_target_unroll_from_step_1_is_refused_for_the_transformer_mixer():
+    """Its recurrent tokens read the agents' hidden states from step 0 (TransfQMIX unrolls from 0)."""
+    from decomarl.learners.q_learner import QLearner
+    QLearner.check_config(dict(make_cfg("transf_qmix")))
+    QLearner.check_config(dict(make_cfg("qmix", overrides={"target_unroll_from": 1})))
+    with pytest.raises(ValueError, match="target_unroll_from: 1 is for mixers of Q-values alone"):
+        QLearner.check_config(dict(make_cfg("transf_qmix", overrides={"target_unroll_from": 1})))
+
+
 def test_env_without_entities_is_refused_before_the_run_starts(tmp_path):
     """The config check runs the networks' own env checks: exit 2, one line, no run directory."""
     r = run_main(["--config=transf_qmix", "--env-config=pettingzoo", "with",

@@ -64,9 +64,12 @@ class DiscreteController(nn.Module):
     def exploration(self, t_env: int) -> dict[str, float]:
         return {"epsilon": self.epsilon(t_env)}
 
-    def q_sequence(self, batch: EpisodeBatch, hidden: bool = False) -> torch.Tensor | tuple[torch.Tensor, torch.Tensor]:
+    def q_sequence(self, batch: EpisodeBatch, hidden: bool = False,
+                   start: int = 0) -> torch.Tensor | tuple[torch.Tensor, torch.Tensor]:
         """Q-values for every step 0..T of whole episodes: ``(B, T+1, N, A)``; with ``hidden`` also
-        the agents' hidden states after each step, ``(B, T+1, N, H)`` (agents that offer them)."""
+        the agents' hidden states after each step, ``(B, T+1, N, H)`` (agents that offer them).
+        ``start`` > 0: the recurrence begins at step ``start`` from the initial hidden state (the
+        last action it sees is still the real one); the rows of earlier steps are zeros."""
         B = batch.obs.shape[0]
         prev = None
         if self.obs_last_action:
@@ -74,6 +77,11 @@ class DiscreteController(nn.Module):
         inputs = self.build_inputs(batch.obs, prev)
         if self.obs_last_action:  # no previous action at t = 0
             inputs[:, 0, :, batch.obs.shape[-1]:batch.obs.shape[-1] + self.n_actions] = 0
-        if hidden:
-            return self.agent.forward_sequence(inputs, self.agent.init_hidden(B), return_hidden=True)
-        return self.agent.forward_sequence(inputs, self.agent.init_hidden(B))
+        args = (inputs[:, start:], self.agent.init_hidden(B))
+        out = self.agent.forward_sequence(*args, return_hidden=True) if hidden else self.agent.forward_sequence(*args)
+        if start == 0:
+            return out
+
+        def pad(x: torch.Tensor) -> torch.Tensor:
+            return torch.cat([x.new_zeros(B, start, *x.shape[2:]), x], dim=1)
+        return tuple(pad(x) for x in out) if hidden else pad(out)

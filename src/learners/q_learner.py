@@ -5,6 +5,9 @@
 With ``double_q`` the max is taken at argmax_u' of the online Q_a and evaluated by the target.
 ``td_lambda`` > 0 replaces the one-step y by TD(λ) returns over whole episodes (``td_lambda_target``,
 TransfQMIX §5.4), bootstrapped from the same target values; 0 keeps the one-step target exactly.
+``target_unroll_from: 1`` starts the target network's recurrence at step 1 from a zero hidden
+state, as the thesis's QMIX code does (its target Q at step t + 1 never saw step 0); 0 unrolls
+the target from step 0, as the online network.
 A mixer with ``takes_agent_hidden`` (the transformer mixer) also gets the agents' hidden states,
 detached as in the TransfQMIX code; a ``recurrent`` mixer's target runs from s_0, as the online one.
 Without a mixer (IQL) every agent's Q_a regresses on the shared-reward target on its own.
@@ -38,12 +41,17 @@ class QLearner:
         """Settings the Q-learner cannot honour (called by the config check, before a run starts)."""
         if cfg.get("standardise_rewards_shift") and not cfg.get("standardise_rewards"):
             raise ValueError("standardise_rewards_shift: True needs standardise_rewards: True")
+        if int(cfg.get("target_unroll_from", 0)) and cfg.get("mixer") and getattr(
+                mixers.get(cfg["mixer"]), "takes_agent_hidden", False):
+            raise ValueError(f"target_unroll_from: 1 is for mixers of Q-values alone; mixer "
+                             f"'{cfg['mixer']}' reads the agents' hidden states from step 0 (set 0)")
 
     def __init__(self, mac: Any, info: EnvInfo, cfg: Any) -> None:
         self.mac, self.cfg = mac, cfg
         self.mixer = _build_mixer(info, cfg) if cfg.mixer else None
         self.mixer_hidden = bool(getattr(self.mixer, "takes_agent_hidden", False))
         self.td_lambda = float(cfg.get("td_lambda", 0.0) or 0.0)
+        self.target_start = int(cfg.get("target_unroll_from", 0))  # 1: the thesis's QMIX code
         self.target_mac = copy.deepcopy(mac)
         self.target_mixer = copy.deepcopy(self.mixer)
         self.params = list(mac.parameters()) + (list(self.mixer.parameters()) if self.mixer else [])
@@ -67,7 +75,7 @@ class QLearner:
         chosen_q = q[:, :-1].gather(-1, batch.actions.unsqueeze(-1)).squeeze(-1)  # Q_a(τ_a, u_a): (B, T, N)
         with torch.no_grad():
             next_avail = batch.avail_actions[:, 1:]
-            q_target, target_hid = self._q(self.target_mac, batch)
+            q_target, target_hid = self._q(self.target_mac, batch, start=self.target_start)
             q_next_target = q_target[:, 1:].masked_fill(next_avail == 0, float("-inf"))
             if self.cfg.double_q:
                 best = q[:, 1:].detach().masked_fill(next_avail == 0, float("-inf")).argmax(-1, keepdim=True)
@@ -94,11 +102,12 @@ class QLearner:
         return {"loss": loss.item(), "grad_norm": grad_norm,
                 "q_taken_mean": float((q_taken.detach() * mask).sum() / n), "target_mean": float((y * mask).sum() / n)}
 
-    def _q(self, mac: Any, batch: EpisodeBatch) -> tuple[torch.Tensor, torch.Tensor | None]:
-        """Q-values ``(B, T+1, N, A)`` and, for a mixer that reads them, the agents' hidden states."""
+    def _q(self, mac: Any, batch: EpisodeBatch, start: int = 0) -> tuple[torch.Tensor, torch.Tensor | None]:
+        """Q-values ``(B, T+1, N, A)`` and, for a mixer that reads them, the agents' hidden states
+        (the recurrence from step ``start``)."""
         if self.mixer_hidden:
-            return mac.q_sequence(batch, hidden=True)
-        return mac.q_sequence(batch), None
+            return mac.q_sequence(batch, hidden=True, start=start)
+        return mac.q_sequence(batch, start=start), None
 
     def _target_mix(self, next_q: torch.Tensor, state: torch.Tensor, hid: torch.Tensor | None) -> torch.Tensor:
         """Target Q_tot of steps 1..T: ``(B, T)``."""

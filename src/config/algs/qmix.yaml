@@ -2,7 +2,8 @@
 # (configs/pistonball_discrete/qmix/qmix_shared_config.json, docs/thesis_configs.md §5.1): shared
 # net, last action in, no id, ε 1 -> 0.05 over 30k steps, grad-norm clip 50, lr 0.001,
 # 1000-episode buffer, batch 20, hypernetworks of two layers with 32 units, soft target updates
-# (τ 0.005 after every update). VDN, IQL and TransfQMIX extend this file.
+# (τ 0.005 after every update), the target GRU unrolled from step 1 as the thesis's code. VDN,
+# IQL and TransfQMIX extend this file.
 learner: q_learner       # str | learner (registry `learners`)
 mac: discrete            # str | controller: recurrent agents, ε-greedy
 agent: rnn               # str | agent network (registry `agents`)
@@ -20,6 +21,7 @@ epsilon_start: 1.0       # float [0, 1] | ε at step 0
 epsilon_finish: 0.05     # float [0, 1] | ε after the decay
 epsilon_anneal_time: 30000   # int [0, inf) | env steps of the linear ε decay
 double_q: true           # bool | target max at the online network's argmax
+target_unroll_from: 1    # int [0, 1] | step at which the target network's recurrence starts from a zero hidden state: 1 as the thesis's QMIX code (the target Q at step t + 1 never saw step 0); 0 from step 0, as the online network (EPyMARL)
 td_lambda: 0.0           # float [0, 1] | TD(λ) targets over whole episodes; 0: one-step targets
 standardise_rewards: false   # bool | divide rewards by their running standard deviation
 standardise_rewards_shift: false  # bool | with standardise_rewards: also subtract the running mean (can change the optimal policy of an env that ends early with a time penalty)

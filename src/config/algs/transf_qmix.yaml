@@ -9,6 +9,7 @@ agent: transformer
 mixer: transformer
 mixer_args: null
 obs_last_action: false
+target_unroll_from: 0    # the thesis's TransfQMIX code unrolls its target from step 0
 target_update_mode: soft
 target_tau: 0.005
 transf_embed: 32         # int [1, inf) | token size of the transformer agent and mixer (a multiple of transf_heads)
