@@ -144,6 +144,17 @@ def _dotted(d: Mapping[str, Any], prefix: str = "") -> list[str]:
     return out
 
 
+def flatten(d: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
+    """``{"env_args": {"n_pistons": 5}}`` -> ``{"env_args.n_pistons": 5}`` (an empty mapping stays a value)."""
+    out: dict[str, Any] = {}
+    for k, v in d.items():
+        if isinstance(v, Mapping) and v:
+            out.update(flatten(v, f"{prefix}{k}."))
+        else:
+            out[f"{prefix}{k}"] = v
+    return out
+
+
 def set_nested(cfg: dict[str, Any], dotted: str, value: Any) -> None:
     """``set_nested(c, "env_args.n_pistons", 5)``."""
     *path, last = dotted.split(".")

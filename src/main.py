@@ -25,11 +25,12 @@ from sacred import SETTINGS, Experiment  # noqa: E402
 from sacred.arg_parser import get_config_updates
 from sacred.utils import SacredError, apply_backspaces_and_linefeeds, ensure_wellformed_argv, format_sacred_error
 
-from decomarl.config_loader import ConfigError, command_line_values, build_config, layer_paths, load_layers
+from decomarl.config_loader import ConfigError, command_line_values, build_config, flatten, layer_paths, load_layers
 from decomarl.config_view import FrozenConfig
 from decomarl.errors import RunError, RunInterrupted
 from decomarl.registry import RegistryError, load_components
-from decomarl.validate import validate
+from decomarl.resume_config import resumed_config
+from decomarl.validate import check_resume_alone, check_resume_dir, validate
 from decomarl.run import run_experiment
 from decomarl.utils.logging import Logger, console_logger
 from decomarl.utils.observers import build_observers, run_root
@@ -71,21 +72,18 @@ def prepare(argv: list[str]) -> tuple[str, str, dict[str, Any], list[str], dict[
     overrides, named = get_config_updates(updates)
     if named:
         raise ConfigError(f"'{named[0]}': expected key=value after 'with'")
-    flat = _flatten(overrides)
+    flat = flatten(overrides)
     cfg = build_config(alg, env, flat)
+    if cfg.get("resume"):  # the run's own config.json, seed included
+        check_resume_alone(cfg)
+        check_resume_dir(str(cfg["resume"]))
+        cfg, added = resumed_config(alg, env, str(cfg["resume"]), flat)
+        if added:
+            console_logger().warning("resume: keys added since this run started take today's defaults: "
+                                     + ", ".join(f"{k}={v!r}" for k, v in flatten(cfg).items() if k in added))
     load_components(cfg.get("plugins") or [])
     validate(cfg, alg_name=alg)
     return alg, env, load_layers(alg, env), rest, cfg
-
-
-def _flatten(d: dict[str, Any], prefix: str = "") -> dict[str, Any]:
-    out: dict[str, Any] = {}
-    for k, v in d.items():
-        if isinstance(v, dict) and v:
-            out.update(_flatten(v, f"{prefix}{k}."))
-        else:
-            out[f"{prefix}{k}"] = v
-    return out
 
 
 def with_new_keys(layers: dict[str, Any], cfg: dict[str, Any]) -> dict[str, Any]:
@@ -176,7 +174,7 @@ def main(argv: list[str]) -> int:
     except (ConfigError, RegistryError, ValueError, FileNotFoundError) as e:
         print(f"decomarl: error: {e}", file=sys.stderr)
         return 2
-    ex = make_experiment(alg, env, with_new_keys(layers, cfg))
+    ex = make_experiment(alg, env, cfg if cfg.get("resume") else with_new_keys(layers, cfg))
     ex.observers.extend(observers)
     return run_sacred(ex, [argv[0], *rest], normalise=lambda u: command_line_values(alg, env, u))
 

@@ -77,6 +77,11 @@ def _related_keys(cfg: Mapping[str, Any]) -> None:
     if cfg.get("transfer_from") and cfg.get("checkpoint_path"):
         raise ConfigError("transfer_from: starts a run from another run's agent weights; leave checkpoint_path "
                           "unset (it loads a checkpoint of this very config)")
+    check_resume_alone(cfg)
+
+
+def check_resume_alone(cfg: Mapping[str, Any]) -> None:
+    """``resume`` comes without the keys that load another checkpoint."""
     if cfg.get("resume"):
         for other in ("checkpoint_path", "evaluate", "transfer_from"):
             if cfg.get(other):

@@ -74,10 +74,12 @@ def killed_and_resumed(request, tmp_path_factory):
     assert r.returncode == 0, r.stderr[-3000:]
     assert "not bit-exactly" not in r.stderr
     (u_run,), (r_run,) = sacred_run_dirs(str(root / "u")), sacred_run_dirs(str(root / "r"))
-    # the same kill, resumed in place: a copy of K's run dir continued with resume=<dir>
+    # the same kill, resumed in place: a copy of K's run dir continued with resume=<dir> alone
+    # (no seed, no settings: the run's own config.json supplies them)
     i_run = str(root / "i" / os.path.relpath(k_run, str(root / "k")))
     shutil.copytree(k_run, i_run)
-    i = run_main([*args, *COMMON, f"local_results_path={root / 'i'}", f"resume={i_run}"], cwd=str(root))
+    i = run_main([*args[:3], "use_tqdm=False", f"local_results_path={root / 'i'}", f"resume={i_run}"],
+                 cwd=str(root))
     assert i.returncode == 0, i.stderr[-3000:]
     assert sacred_run_dirs(str(root / "i")) == [i_run]  # no second run record
     return {"u": u_run, "k": k_run, "r": r_run, "i": i_run, "step": step}
@@ -113,6 +115,8 @@ def test_resume_in_place_continues_the_same_run_record(killed_and_resumed):
     with open(os.path.join(d["i"], "cout.txt")) as f:
         cout = f.read()
     assert cout.count("run directory:") == 2 and "(resumed)" in cout
+    with open(os.path.join(d["i"], "config.json")) as f:
+        assert json.load(f)["seed"] == 3  # the run's own seed, not one Sacred drew for the resume
 
 
 def test_weights_equal_the_uninterrupted_run(killed_and_resumed):
@@ -129,3 +133,21 @@ def test_checkpoint_holds_buffer_and_generators(killed_and_resumed):
     assert ckpt["buffer"]["size"] > 0 and ckpt["rng"]["torch"].dtype == torch.uint8
     assert ckpt["generators"] and all(s is not None for s in ckpt["runner"]["env_rng"])
     json.dumps(ckpt["runner"]["env_rng"])  # plain data
+
+
+def test_resume_refuses_a_changed_setting_and_names_new_keys(tmp_path):
+    """A resumed run keeps its config: a key the command line changes (other than where and how
+    it is recorded) is a one-line error naming it; keys its config.json lacks are listed."""
+    from decomarl.config_loader import ConfigError, build_config
+    from decomarl.resume_config import resumed_config
+    saved = build_config("qmix", "pistonball", {"env_args.n_pistons": 4, "seed": 5})
+    del saved["target_unroll_from"]  # as a run from before that key existed
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / "config.json").write_text(json.dumps(saved))
+    cfg, added = resumed_config("qmix", "pistonball", str(run), {"resume": str(run), "t_max": 500, "seed": 5})
+    assert (cfg["seed"], cfg["env_args"]["n_pistons"], cfg["t_max"], added) == (5, 4, 500, ["target_unroll_from"])
+    for bad in ({"seed": 6}, {"lr": 0.5}, {"env_args.n_pistons": 5}):
+        with pytest.raises(ConfigError, match=f"{next(iter(bad))}=.* differs from the run's own") as e:
+            resumed_config("qmix", "pistonball", str(run), {"resume": str(run), **bad})
+        assert "\n" not in str(e.value)

@@ -1,0 +1,62 @@
+"""The config of a resumed run (``with resume=<run dir>``): the run's own ``config.json``, seed
+included, so the run goes on exactly as it started, whatever the YAML defaults are today.
+
+The command line may change only what does not touch the maths (``MAY_CHANGE``: where and how the
+run is recorded and tested, its length, its threads); any other key it sets must equal the run's own value,
+else a one-line ``ConfigError`` names the key. Keys added to the framework since the run started
+take today's defaults, and the caller is told which.
+"""
+from __future__ import annotations
+
+import json
+import os
+from typing import Any, Mapping
+
+from .config_loader import ConfigError, build_config, command_line_values, flatten, schema
+
+MAY_CHANGE = frozenset({
+    "resume", "t_max", "use_tqdm", "use_tensorboard", "local_results_path", "observers", "sql_url", "mongo_url",
+    "env_step_timeout", "save_model", "save_model_interval", "save_buffer", "log_interval", "keep_freed_memory",
+    "torch_threads", "test_interval",
+})
+
+
+def saved_config(run_dir: str) -> dict[str, Any]:
+    """The run's ``config.json`` (written by the file observer when the run started)."""
+    path = os.path.join(run_dir, "config.json")
+    try:
+        with open(path) as f:
+            cfg = json.load(f)
+    except (OSError, ValueError) as e:
+        raise ConfigError(f"resume={run_dir}: config.json unreadable ({e})") from None
+    if not isinstance(cfg, dict) or "seed" not in cfg:
+        raise ConfigError(f"resume={run_dir}: config.json holds no run config (no seed)")
+    return cfg
+
+
+def resumed_config(alg: str, env: str, run_dir: str,
+                   overrides: Mapping[str, Any]) -> tuple[dict[str, Any], list[str]]:
+    """-> (the merged config: the saved one with the command line's ``MAY_CHANGE`` keys, and
+    the names of the keys the saved config lacks, which take today's defaults)."""
+    saved = flatten(saved_config(run_dir))
+    sch = schema(alg, env)
+    unknown = sorted(k for k in saved if k != "seed" and not sch.known(k))
+    if unknown:
+        raise ConfigError(f"resume={run_dir}: its config.json has keys this version does not know: "
+                          f"{', '.join(unknown)}")
+    cli = flatten(command_line_values(alg, env, overrides))
+    for key, value in cli.items():
+        if key not in MAY_CHANGE and (key not in saved or saved[key] != value):
+            was = repr(saved[key]) if key in saved else "not set (a key added since)"
+            raise ConfigError(f"resume={run_dir}: {key}={value!r} differs from the run's own {key} {was} "
+                              f"(config.json); a resumed run keeps its config")
+    merged = {**saved, **{k: v for k, v in cli.items() if k in MAY_CHANGE}}
+    cfg = build_config(alg, env, merged)
+    return cfg, sorted(k for k in flatten(cfg) if not _covered(k, saved))
+
+
+def _covered(key: str, saved: Mapping[str, Any]) -> bool:
+    """``key``, one of its parents (``mixer_args: null``) or one of its children is in ``saved``."""
+    parts = key.split(".")
+    return (any(".".join(parts[:i]) in saved for i in range(1, len(parts) + 1))
+            or any(s.startswith(f"{key}.") for s in saved))
