@@ -20,15 +20,16 @@ def piston_left(n: int) -> np.ndarray:
     return 40.0 + 40.0 * np.arange(n)
 
 
-def expected_flags(n: int, ball_x: float, ball_y: float, piston_y: np.ndarray) -> np.ndarray:
-    """The thesis's flags, written out the slow way."""
+def expected_flags(n: int, ball_x: float, ball_y: float, piston_y: np.ndarray, reference: str = "body") -> np.ndarray:
+    """The thesis's flags, written out the slow way (flag 4 against the piston body's position,
+    or with ``reference="top"`` against its top edge, 5 px higher)."""
     flags = np.zeros((n, 4), np.float32)
     lo, hi = ball_x - 40, ball_x + 40
     over = [lo < 80 + 40 * i and hi > 40 + 40 * i for i in range(n)]
     for i in range(n):
         left = i > 0 and over[i - 1]
         right = i < n - 1 and over[i + 1]
-        above = ball_y + 40 < piston_y[i] - 5
+        above = ball_y + 40 < piston_y[i] - (5 if reference == "top" else 0)
         flags[i] = [over[i], left, right, (over[i] or left or right) and above]
     return flags
 
@@ -96,21 +97,26 @@ def test_above_flag_needs_ball_visible(env5):
     np.testing.assert_array_equal(env5.get_obs()[:, 3], [0, 0, 1, 1, 1])
 
 
-@pytest.mark.parametrize("ball_y, expected", [
-    # piston tops: 486, 475, 446, 425, 422 -> ball bottom (y + 40) must be smaller (higher on screen)
-    (380.0, [1, 1, 1, 1, 1]),   # bottom 420
-    (383.0, [1, 1, 1, 1, 0]),   # bottom 423: above 425 but not 422
-    (405.5, [1, 1, 1, 0, 0]),   # bottom 445.5 < 446
-    (406.0, [1, 1, 0, 0, 0]),   # bottom 446 == top of piston 2: not above
-    (440.0, [1, 0, 0, 0, 0]),   # bottom 480
-    (450.0, [0, 0, 0, 0, 0]),   # bottom 490, below every top
+@pytest.mark.parametrize("ball_y, expected_body, expected_top", [
+    # piston bodies 491, 480, 451, 430, 427; tops 5 px higher: 486, 475, 446, 425, 422. The ball's
+    # bottom (y + 40) must be smaller (higher on screen) than the reference
+    (380.0, [1, 1, 1, 1, 1], [1, 1, 1, 1, 1]),   # bottom 420
+    (383.0, [1, 1, 1, 1, 1], [1, 1, 1, 1, 0]),   # bottom 423: above body 427 but not top 422
+    (405.5, [1, 1, 1, 0, 0], [1, 1, 1, 0, 0]),   # bottom 445.5 < 446
+    (406.0, [1, 1, 1, 0, 0], [1, 1, 0, 0, 0]),   # bottom 446 == top of piston 2: not above it
+    (440.0, [1, 0, 0, 0, 0], [1, 0, 0, 0, 0]),   # bottom 480
+    (450.0, [1, 0, 0, 0, 0], [0, 0, 0, 0, 0]),   # bottom 490: above body 491, below every top
 ])
-def test_above_flag_uses_ball_bottom_and_piston_top(env5, ball_y, expected):
+@pytest.mark.parametrize("reference", ["body", "top"])
+def test_above_flag_uses_ball_bottom_and_the_reference_height(reference, ball_y, expected_body, expected_top):
+    env = PistonballEnv(n_pistons=5, flag4_reference=reference)
+    env.reset(seed=0)
     piston_y = np.array([491.0, 480.0, 451.0, 430.0, 427.0])
-    place(env5, 140.0, ball_y, piston_y)  # visible to all 5 pistons
-    obs = env5.get_obs()
-    np.testing.assert_array_equal(obs[:, 3], expected)
-    np.testing.assert_array_equal(obs, expected_flags(5, 140.0, ball_y, piston_y))
+    place(env, 140.0, ball_y, piston_y)  # visible to all 5 pistons
+    obs = env.get_obs()
+    env.close()
+    np.testing.assert_array_equal(obs[:, 3], expected_body if reference == "body" else expected_top)
+    np.testing.assert_array_equal(obs, expected_flags(5, 140.0, ball_y, piston_y, reference))
 
 
 def test_flags_after_real_steps_match_physics():

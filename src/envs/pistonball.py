@@ -14,7 +14,10 @@ from ..registry import envs
 from .base import EnvInfo, MultiAgentEnv, generator_state, set_generator_state
 from .headless import pygame_frame
 
-OBS_FLAGS = 4  # over me, over left neighbour, over right neighbour, ball bottom above my top
+OBS_FLAGS = 4  # over me, over left neighbour, over right neighbour, ball bottom above my reference height
+# flag 4's reference height: the piston body's position, 5 px below its top (the thesis's
+# wrapper), or the piston's top edge
+FLAG4_REFERENCES = ("body", "top")
 
 
 def ball_over_pistons(ball_x: float, radius: float, piston_left: np.ndarray, piston_width: float) -> np.ndarray:
@@ -23,7 +26,8 @@ def ball_over_pistons(ball_x: float, radius: float, piston_left: np.ndarray, pis
 
 
 def flag_observations(over: np.ndarray, ball_bottom_y: float, piston_top_y: np.ndarray) -> np.ndarray:
-    """(n, 4) flags from the per-piston 'ball over' flags; pymunk y grows downward."""
+    """(n, 4) flags from the per-piston 'ball over' flags; flag 4: the ball's bottom is higher
+    than ``piston_top_y`` (each piston's reference height); pymunk y grows downward."""
     n = over.shape[0]
     left = np.zeros(n, dtype=bool)
     left[1:] = over[:-1]  # the left-most piston has a wall on its left
@@ -47,9 +51,13 @@ class PistonballEnv(MultiAgentEnv):
     def __init__(self, n_pistons: int = 15, time_penalty: float = -0.25, continuous: bool = False,
                  n_actions: int = 2, max_cycles: int = 125, random_drop: bool = True,
                  random_rotate: bool = True, ball_mass: float = 0.75, ball_friction: float = 0.3,
-                 ball_elasticity: float = 1.5, time_penalty_on_end: bool = False) -> None:
+                 ball_elasticity: float = 1.5, time_penalty_on_end: bool = False,
+                 flag4_reference: str = "body") -> None:
         from pettingzoo.butterfly.pistonball import pistonball
 
+        if flag4_reference not in FLAG4_REFERENCES:
+            raise ValueError(f"env_args.flag4_reference: must be one of {', '.join(FLAG4_REFERENCES)}, "
+                             f"got {flag4_reference!r}")
         if not continuous and n_actions not in (2, 3):
             raise ValueError(f"env_args.n_actions: must be 2 (down, up) or 3 (down, stay, up), got {n_actions}")
         self.continuous = bool(continuous)
@@ -64,6 +72,7 @@ class PistonballEnv(MultiAgentEnv):
         # PettingZoo (and the thesis's copy of it) leaves the time penalty out of the step that
         # gets the ball to the wall; True adds it there too
         self.end_penalty = float(time_penalty) if time_penalty_on_end else 0.0
+        self.flag4_reference = flag4_reference
         u = self._raw
         self._piston_left = u.wall_width + u.piston_width * np.arange(self.n_agents, dtype=np.float64)
         # discrete choice -> raw pistonball action (0 down, 1 stay, 2 up)
@@ -75,8 +84,9 @@ class PistonballEnv(MultiAgentEnv):
         u = self._raw
         bx, by = u.ball.position
         over = ball_over_pistons(bx, u.ball_radius, self._piston_left, u.piston_width)
-        piston_top = np.fromiter((p.position[1] for p in u.pistonList), np.float64, self.n_agents) - u.piston_radius
-        self._obs = flag_observations(over, by + u.ball_radius, piston_top)
+        body_y = np.fromiter((p.position[1] for p in u.pistonList), np.float64, self.n_agents)
+        reference = body_y if self.flag4_reference == "body" else body_y - u.piston_radius  # top edge
+        self._obs = flag_observations(over, by + u.ball_radius, reference)
         self._state = over.astype(np.float32)
 
     def reset(self, seed: int | None = None) -> tuple[np.ndarray, np.ndarray]:
