@@ -4,7 +4,7 @@ included, so the run goes on exactly as it started, whatever the YAML defaults a
 The command line may change only what does not touch the maths (``MAY_CHANGE``: where and how the
 run is recorded and tested, its length, its threads); any other key it sets must equal the run's own value,
 else a one-line ``ConfigError`` names the key. Keys added to the framework since the run started
-take today's defaults, and the caller is told which.
+take today's defaults (the caller is told which) unless the command line sets them.
 """
 from __future__ import annotations
 
@@ -46,13 +46,13 @@ def resumed_config(alg: str, env: str, run_dir: str,
                           f"{', '.join(unknown)}")
     cli = flatten(command_line_values(alg, env, overrides))
     for key, value in cli.items():
-        if key not in MAY_CHANGE and (key not in saved or saved[key] != value):
-            was = repr(saved[key]) if key in saved else "not set (a key added since)"
-            raise ConfigError(f"resume={run_dir}: {key}={value!r} differs from the run's own {key} {was} "
-                              f"(config.json); a resumed run keeps its config")
-    merged = {**saved, **{k: v for k, v in cli.items() if k in MAY_CHANGE}}
+        if key not in MAY_CHANGE and _covered(key, saved) and saved.get(key) != value:
+            raise ConfigError(f"resume={run_dir}: {key}={value!r} differs from the run's own {key} "
+                              f"{saved.get(key)!r} (config.json); a resumed run keeps its config")
+    # the command line may also set keys added since the run started (e.g. to keep its old behaviour)
+    merged = {**saved, **{k: v for k, v in cli.items() if k in MAY_CHANGE or not _covered(k, saved)}}
     cfg = build_config(alg, env, merged)
-    return cfg, sorted(k for k in flatten(cfg) if not _covered(k, saved))
+    return cfg, sorted(k for k in flatten(cfg) if not _covered(k, merged))
 
 
 def _covered(key: str, saved: Mapping[str, Any]) -> bool:

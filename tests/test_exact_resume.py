@@ -147,6 +147,8 @@ def test_resume_refuses_a_changed_setting_and_names_new_keys(tmp_path):
     (run / "config.json").write_text(json.dumps(saved))
     cfg, added = resumed_config("qmix", "pistonball", str(run), {"resume": str(run), "t_max": 500, "seed": 5})
     assert (cfg["seed"], cfg["env_args"]["n_pistons"], cfg["t_max"], added) == (5, 4, 500, ["target_unroll_from"])
+    cfg, added = resumed_config("qmix", "pistonball", str(run), {"resume": str(run), "target_unroll_from": 0})
+    assert (cfg["target_unroll_from"], added) == (0, [])  # a key added since may be set to the old behaviour
     for bad in ({"seed": 6}, {"lr": 0.5}, {"env_args.n_pistons": 5}):
         with pytest.raises(ConfigError, match=f"{next(iter(bad))}=.* differs from the run's own") as e:
             resumed_config("qmix", "pistonball", str(run), {"resume": str(run), **bad})
