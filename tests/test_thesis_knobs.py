@@ -274,3 +274,41 @@ def test_extra_update_on_termination_needs_one_update_per_sample():
                                                       "updates_per_round": 5})
     with pytest.raises(ConfigError, match="extra_update_on_termination"):
         validate(dict(cfg))
+
+
+@pytest.mark.parametrize("seeding", ["once", "each_episode"])
+def test_train_seeding_each_episode_restarts_every_env_from_its_seed(seeding):
+    """Parallel runner, 2 envs. Hopper's starts are continuous (reset noise), so equal first
+    observations mean equal seeds: each_episode: every training episode of env i starts as a
+    reset with seed + i; once: only the first does."""
+    from decomarl.runners.make_env import make_env
+    cfg = make_cfg("jad3", "gym_split", {"env_args.id": "Hopper-v5", "env_args.max_episode_steps": 20,
+                                         "batch_size_run": 2, "seed": 11, "train_seeding": seeding,
+                                         "obs_history": 0, "compile": False})
+    r = runners.get("parallel")(cfg)
+    r.setup(controllers.get(cfg.mac)(r.info, cfg))
+    try:
+        firsts = [np.asarray(r.run()[0].obs)[:2] for _ in range(3)]  # records are step-major: env 0, env 1
+    finally:
+        r.close()
+    env = make_env(cfg)
+    want = np.stack([env.reset(seed=11 + i)[0] for i in range(2)])
+    env.close()
+    np.testing.assert_array_equal(firsts[0], want)
+    for later in firsts[1:]:
+        assert np.array_equal(later, want) == (seeding == "each_episode")
+
+
+@pytest.mark.parametrize("seeding", ["once", "each_episode"])
+def test_train_seeding_in_the_episode_runner(seeding):
+    cfg = make_cfg("qmix", "pistonball", {"env_args.n_pistons": 3, "env_args.max_cycles": 5, "seed": 7,
+                                          "train_seeding": seeding})
+    r = runners.get("episode")(cfg)
+    r.setup(controllers.get(cfg.mac)(r.info, cfg))
+    seen, real = [], r.env.reset
+    r.env.reset = lambda seed=None: (seen.append(seed), real(seed=seed))[1]
+    for _ in range(3):
+        r.run()
+    r.run(test_mode=True, env=r.test_env, seed=123)  # a test episode leaves the training seeds alone
+    r.run()
+    assert seen == ([7] * 4 if seeding == "each_episode" else [7, None, None, None])

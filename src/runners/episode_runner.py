@@ -51,8 +51,9 @@ class EpisodeRunner:
             seed: int | None = None) -> tuple[EpisodeRecorder, list[float]]:
         """One episode; training episodes advance ``t_env``. Returns the recorder and the return."""
         env = env or self.env
-        if not test_mode:
-            seed, self._seed_next = self._seed_next, None  # seed once, then the env's RNG runs on
+        if not test_mode:  # seed once, then the env's RNG runs on (train_seeding: each_episode: every time)
+            seed = self._seed_next
+            self._seed_next = int(self.cfg.seed) if self.cfg.train_seeding == "each_episode" else None
         obs, state = env.reset(seed=seed)
         rec = self.recorder
         rec.start(obs, state, env.get_avail_actions())

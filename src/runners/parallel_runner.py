@@ -100,10 +100,11 @@ class ParallelRunner:
         return chunk, returns.tolist(), lengths.tolist()
 
     def run(self, test_mode: bool = False) -> tuple[TransitionChunk | None, list[float]]:
-        """One collection round: an episode on every env; the run seed seeds the first round only.
-        ``test_mode``: greedy actions, nothing recorded (no transitions), no steps or episodes counted."""
+        """One collection round: an episode on every env; the run seed seeds the first round only
+        (``train_seeding: each_episode``: every round). ``test_mode``: greedy actions, nothing
+        recorded (no transitions), no steps or episodes counted."""
         seeds: list[int | None] = [None] * self.n_envs
-        if self._first_round and not test_mode:
+        if (self._first_round or self.cfg.train_seeding == "each_episode") and not test_mode:
             seeds = [int(self.cfg.seed) + i for i in range(self.n_envs)]
             self._first_round = False
         chunk, returns, _ = self._episodes(self.vec, seeds, test_mode=test_mode)

@@ -11,6 +11,7 @@ env_args:                 # dict | passed to the env adapter
   max_episode_steps: 1000  # int [1, inf) | time limit (truncation)
 t_max: 4000000
 batch_size_run: 8
+train_seeding: each_episode   # the thesis's 8-env runs reseed every training env at every episode
 updates_per_round: 1000
 test_interval: 40000
 test_nepisode: 10

@@ -2,6 +2,7 @@
 # update per step, γ = 0.9999 (the thesis's ~460 run over 1M steps).
 gamma: 0.9999
 batch_size_run: 1
+train_seeding: once      # one env, seeded once (only the thesis's 8-env runs reseed every episode)
 updates_per_round: 0
 t_max: 1000000
 # The method's settings as on the other MuJoCo envs here, not its continuous-Pistonball defaults (algs/td3.yaml).

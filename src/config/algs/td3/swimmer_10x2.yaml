@@ -2,6 +2,7 @@
 # for 10x2, where the thesis's TD3 learns nothing).
 gamma: 0.9999
 batch_size_run: 1
+train_seeding: once      # one env, seeded once (only the thesis's 8-env runs reseed every episode)
 updates_per_round: 0
 t_max: 1000000
 # The method's settings as on the other MuJoCo envs here, not its continuous-Pistonball defaults (algs/td3.yaml).
