@@ -226,6 +226,26 @@ def test_target_sigma_decays_linearly_start_to_finish(anneal):
     assert learner.train(make_batch(seed=5), steps // 2)["target_sigma"] == pytest.approx(0.175)
 
 
+def test_target_sigma_counted_in_critic_updates():
+    """target_sigma_clock: critic_updates: σ_target(k), k = critic updates done before this one,
+    linear over target_sigma_anneal_time updates from 0, whatever the env step count."""
+    cfg, mac, learner = build("jad3", {"target_sigma_start": 0.25, "target_sigma_finish": 0.05, "t_max": 1000,
+                                       "target_sigma_clock": "critic_updates", "target_sigma_anneal_time": 4})
+    seen = [learner.train(make_batch(seed=k), 10_000)["target_sigma"] for k in range(6)]
+    assert seen == pytest.approx([0.25, 0.20, 0.15, 0.10, 0.05, 0.05])
+    # the noise drawn has that σ: π_targ ≡ 0, c large, std of the target actions ≈ σ_target(k)
+    B = 4000
+    cfg, mac, learner = build("jad3", {"target_sigma_start": 0.25, "target_sigma_finish": 0.05, "t_max": 1000,
+                                       "target_sigma_clock": "critic_updates", "target_sigma_anneal_time": 4,
+                                       "target_noise_clip": 10.0})
+    learner.n_critic_updates = 2
+    batch = make_batch(B=B, seed=4)
+    learner.target_critic = TableCritic(torch.zeros(B, 2, 3))
+    learner.target_mac = lambda obs: torch.zeros(*obs.shape[:-1], 1)
+    learner.critic_target(batch, learner.target_noise(batch, 0))
+    assert learner.target_critic.calls[-1][1].std().item() == pytest.approx(0.15, rel=0.05)
+
+
 # ================================================================= delayed actor and target updates
 @pytest.mark.parametrize("alg, delay", [("jad3", 1), ("jad3", 3), ("td3", 2)])
 def test_actor_and_targets_step_every_policy_delay_critic_updates(alg, delay):

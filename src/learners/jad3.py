@@ -18,7 +18,7 @@ import torch.nn.functional as F
 from ..components.transition_buffer import TransitionBatch
 from ..envs.base import EnvInfo
 from ..registry import learners
-from ..utils.schedules import sigma_schedule
+from ..utils.schedules import LinearSchedule, sigma_schedule
 from .actor_critic import ActorCriticLearner, saturated_fraction
 
 
@@ -43,15 +43,25 @@ class JAD3Learner(ActorCriticLearner):
     def __init__(self, mac: Any, info: EnvInfo, cfg: Any) -> None:
         self.check_config(cfg)
         super().__init__(mac, info, cfg)
-        self.target_sigma = sigma_schedule(cfg.target_sigma_start, cfg.target_sigma_finish, cfg)
+        if cfg.target_sigma_clock == "critic_updates":  # the thesis's use_training_steps_to_compute_target_noise
+            self.target_sigma = LinearSchedule(cfg.target_sigma_start, cfg.target_sigma_finish,
+                                               int(cfg.target_sigma_anneal_time))
+        else:
+            self.target_sigma = sigma_schedule(cfg.target_sigma_start, cfg.target_sigma_finish, cfg)
         self.generator = torch.Generator().manual_seed(int(cfg.seed) + 1)
         self.n_critic_updates = 0
         # one clip over both critics and mixers (the thesis's code), or one per approximation
         self.critic_parts = self.critic_weights.copy_index(self.n_approx) if cfg.critic_clip_per_approximation else None
 
+    def target_sigma_now(self, t_env: int) -> float:
+        """σ_target at this update: read at the env step count, or (``target_sigma_clock:
+        critic_updates``) at the number of critic updates done before it."""
+        return self.target_sigma(self.n_critic_updates if self.cfg.target_sigma_clock == "critic_updates" else t_env)
+
     def target_noise(self, batch: TransitionBatch, t_env: int) -> torch.Tensor:
         """ξ ~ clip(N(0, σ_target,t), −c, c) for every target action."""
-        return target_policy_noise(batch.actions, self.target_sigma(t_env), self.cfg.target_noise_clip, self.generator)
+        return target_policy_noise(batch.actions, self.target_sigma_now(t_env), self.cfg.target_noise_clip,
+                                   self.generator)
 
     def critic_target(self, batch: TransitionBatch, xi: torch.Tensor) -> torch.Tensor:
         """y_tot of eq. 53 (or y_a without a mixer): min over the two target approximations."""
@@ -91,11 +101,12 @@ class JAD3Learner(ActorCriticLearner):
         """A critic step; every ``policy_delay``-th one also an actor step and the target update.
         The actor stats come with the updates that stepped the actor only (a log window averages
         each stat over the updates that have it)."""
+        sigma_target = self.target_sigma_now(t_env)
         critic_loss, q = self.critic_loss(batch, self.target_noise(batch, t_env))  # eq. 53
         critic_norm = self.critic_step(critic_loss)
         self.n_critic_updates += 1
         stats = {"critic_loss": critic_loss.item(), "q_taken_mean": q.mean().item(), "critic_grad_norm": critic_norm,
-                 "target_sigma": self.target_sigma(t_env)}
+                 "target_sigma": sigma_target}
 
         if self.actor_update_due():  # delayed actor and target updates
             actor_loss, z = self.policy_loss(batch)  # eq. 54

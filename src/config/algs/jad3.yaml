@@ -21,6 +21,8 @@ policy_delay: 2          # int [1, inf) | critic updates per actor + target upda
 policy_delay_first: true     # bool | the actor + target updates come at critic updates 1, d+1, 2d+1, ... (the thesis's code) instead of d, 2d, ...
 target_sigma_start: 0.2  # float [0, inf) | target policy smoothing noise, decayed over the σ steps
 target_sigma_finish: 0.05    # float [0, inf) | target noise at the end of the decay
+target_sigma_clock: env_steps  # {env_steps, critic_updates} | what the target σ's decay counts: env steps (over the σ schedule's steps); critic_updates: updates done, over target_sigma_anneal_time from 0 (the thesis's use_training_steps_to_compute_target_noise)
+target_sigma_anneal_time: 0    # int [0, inf) | with target_sigma_clock: critic_updates, the updates of the decay (0: none, σ_target = target_sigma_finish)
 target_noise_clip: 1.0   # float [0, inf) | c: the target noise is clipped to [-c, c]
 critic_clip_per_approximation: false   # bool | clip each critic+mixer approximation's gradient norm on its own; false: one clip over both (the thesis's code)
 actor_grad_norm_clip: 500.0
