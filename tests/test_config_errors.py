@@ -330,6 +330,9 @@ def test_shipped_swimmer_tuning_reaches_the_config():
     facmac = build_config("facmac", "swimmer_10x2", {})
     assert facmac["actor_groups"] == first_and_rest and facmac["critic_groups"] == "shared"
     assert build_config("jad3", "swimmer", {})["critic_groups"] == "individual"
-    assert {build_config(a, e, {})["target_tau"] for a in ("jad3", "facmac") for e in ("swimmer", "swimmer_10x2")} == {0.001}
+    # the saved configurations' τ 0.005 for JAD3; FACMAC's mixed critic diverges with it here
+    assert {build_config("jad3", e, {})["target_tau"] for e in ("swimmer", "swimmer_10x2")} == {0.005}
+    assert {build_config("facmac", e, {})["target_tau"] for e in ("swimmer", "swimmer_10x2")} == {0.001}
+    assert build_config("jad3", "swimmer_10x2", {})["target_sigma_clock"] == "critic_updates"
     assert build_config("jad3", "pistonball_continuous", {})["target_tau"] == 0.005  # the thesis's value elsewhere
     assert build_config("td3", "swimmer", {})["gamma"] == 0.9999

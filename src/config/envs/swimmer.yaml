@@ -13,8 +13,12 @@ t_max: 4000000
 batch_size_run: 8
 train_seeding: each_episode   # the thesis's 8-env runs reseed every training env at every episode
 updates_per_round: 1000
-test_interval: 40000
-test_nepisode: 10
-log_interval: 40000
+# as the thesis's 8-env files (docs/thesis_configs.md §7): 8 test episodes every 20,000 steps, one
+# per test env, seeded with the run's seed + i (the training envs' 8 starts), log every 5,000
+test_interval: 20000
+test_nepisode: 8
+test_seed: null
+test_seeding: each
+log_interval: 5000
 save_model_interval: 500000
-buffer_size: 1000000
+buffer_size: 500000

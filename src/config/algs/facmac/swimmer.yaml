@@ -1,13 +1,21 @@
-# FACMAC on ManyAgent Swimmer 2x2. τ = 0.001, not the thesis's 0.005: with 0.005 and 1,000
-# updates per 8,000-step round the mixed critic diverges here (Q_tot to 4e4 in 100k steps);
-# docs/results.md has the checks.
-target_tau: 0.001
-# The method's settings as on the other MuJoCo envs here, not its continuous-Pistonball defaults (algs/facmac.yaml).
-# The thesis's own swimmer settings: docs/thesis_configs.md §7.
+# FACMAC on ManyAgent Swimmer 2x2 (SPEC §6, thesis §7.3) as its saved configuration
+# (configs/manyagent_swimmer_2x2/facmac_config.json; docs/thesis_configs.md §7.2): shared actor and
+# critic, lr 1e-3 / 1e-3, gradient clips 0.5, mixer 32 with 2 × 32 hypernetworks, σ 0.5 -> 0.05
+# from step 0 over t_max + 10,000, 10,000 uniform start steps and no update before, buffer 500k.
+# The 8-env rows are in envs/swimmer.yaml.
 critic_lr: 0.001
-learning_starts: 0
+actor_grad_norm_clip: 0.5
+critic_grad_norm_clip: 0.5
 mixer_args:
-  hypernet_embed: 64
-  hypernet_layers: 1
-sigma_schedule: zero
-start_steps: 0
+  mixing_embed_dim: 32
+  hypernet_layers: 2
+  hypernet_embed: 32
+sigma_start: 0.5
+sigma_finish: 0.05
+sigma_anneal_time: 0
+start_steps: 10000
+learning_starts: 10000
+buffer_size: 500000
+# τ 0.001, not the thesis's 0.005: with 0.005 the mixed critic diverges here even with the rest of
+# the saved configuration (Q_tot ≈ 850 by 120k steps (the true Q a few units); docs/results.md §3).
+target_tau: 0.001

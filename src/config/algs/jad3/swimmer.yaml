@@ -1,21 +1,33 @@
-# JAD3 on ManyAgent Swimmer 2x2 (SPEC §6, thesis §7.3): individual actor update with
-# independent (per-agent) critics, the setting with which all of the thesis's runs reached 200.
+# JAD3 on ManyAgent Swimmer 2x2 (SPEC §6, thesis §7.3) as the saved configuration of its
+# independent-critics runs, all of which reached 200 (configs/manyagent_swimmer_2x2/jad3/
+# independent_critics/jad3_Q_a_no_ids_indep_critifcs_config.json; docs/thesis_configs.md §7, §7.1):
+# shared actor, one critic per agent, individual update, actor lr 5e-4, critic lr 1e-3, Adam ε
+# 1e-8, gradient clips 0.5, mixer 32 with 2 × 32 hypernetworks, σ 0.5 -> 0.05 from step 0 over
+# t_max + 10,000, target σ 0.2 -> 0.05 clipped at 0.5, 10,000 uniform start steps and no update
+# before, buffer 500k, τ 0.005, no policy delay. The 8-env rows (tests, seeding, log) are in
+# envs/swimmer.yaml.
 critic_groups: individual
-# τ = 0.001, not the thesis's 0.005: with 0.005 and 1,000 updates per 8,000-step round the mixed
-# critic diverges here (critic loss to 1e12 in 100k steps); docs/results.md has the checks.
-target_tau: 0.001
-# The method's settings as on the other MuJoCo envs here, not its continuous-Pistonball defaults (algs/jad3.yaml).
-# The thesis's own swimmer settings: docs/thesis_configs.md §7.
-actor_lr: 0.001
+actor_lr: 0.0005
+critic_lr: 0.001
 actor_optimizer_epsilon: null
-buffer_size: 1000000
 critic_optimizer_epsilon: null
-learning_starts: 0
+actor_grad_norm_clip: 0.5
+critic_grad_norm_clip: 0.5
 mixer_args:
-  hypernet_embed: 64
-  hypernet_layers: 1
+  mixing_embed_dim: 32
+  hypernet_layers: 2
+  hypernet_embed: 32
+sigma_start: 0.5
+sigma_finish: 0.05
+sigma_schedule: zero_plus_start
+sigma_anneal_time: 0
+target_sigma_start: 0.2
+target_sigma_finish: 0.05
+target_noise_clip: 0.5
+start_steps: 10000
+learning_starts: 10000
+buffer_size: 500000
+target_tau: 0.005
 policy_delay: 1
 policy_delay_first: false
-sigma_schedule: zero
-start_steps: 0
 exploration_clock: step   # the count at each env step (the 2x2 configurations' counter)

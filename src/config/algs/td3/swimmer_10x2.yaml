@@ -3,6 +3,8 @@
 gamma: 0.9999
 batch_size_run: 1
 train_seeding: once      # one env, seeded once (only the thesis's 8-env runs reseed every episode)
+test_nepisode: 10        # one env: 10 test episodes, only the first seeded (with the run's seed)
+test_seeding: first
 updates_per_round: 0
 t_max: 1000000
 # The method's settings as on the other MuJoCo envs here, not its continuous-Pistonball defaults (algs/td3.yaml).
