@@ -22,7 +22,8 @@ seeds (numbers below), so the tests pin the seed rather than claim more:
 * ManyAgent Swimmer 2x2 through the single-agent view, 200-step episodes, 3 test episodes:
   random policy -13.1 / 0.6 / -7.1 / -7.4 / -7.1 (five streams); zero action -0.6.
   - TD3 (64 units instead of 256 to fit the time budget), t_max 6000, one update per step,
-    seed 2: final test 28.6 (-11.4 untrained, 31.3 at 2k); ~30 s. Seeds 1, 3, 4: 15.6, 38.1, 30.7.
+    seed 2: final test 32.9 (-11.4 untrained, 17.9 at 2k, 27.6 at 4k); ~17 s. Earlier code: 28.6;
+    seeds 1, 3, 4: 15.6, 38.1, 30.7.
     With the default 256 units, seed 1 reached 19.4 at 4k steps (46 s).
 """
 from __future__ import annotations
@@ -91,7 +92,11 @@ def test_td3_learns_single_agent_swimmer_2x2():
     cfg = make_cfg("td3", "swimmer", {
         **QUIET, "save_model": False, "seed": 2, "env_args.max_episode_steps": 200, "t_max": 6000,
         "test_interval": 2000, "log_interval": 10**6, "test_nepisode": 3, "batch_size_run": 1, "gamma": 0.99,
-        "updates_per_round": 0, "buffer_size": 50000, "actor_hidden_dim": 64, "critic_hidden_dim": 64})
+        "updates_per_round": 0, "buffer_size": 50000, "actor_hidden_dim": 64, "critic_hidden_dim": 64,
+        # the saved configuration's 25,000 start steps and σ 0.5 do not fit a 6,000-step budget
+        "start_steps": 0, "learning_starts": 0, "batch_size": 100, "sigma_start": 0.2, "sigma_schedule": "zero",
+        "target_sigma_start": 0.2, "target_sigma_finish": 0.2, "policy_delay_first": False,
+        "test_seed": 1_000_000, "test_seeding": "each"})
     assert cfg.single_agent_view
     rand = random_baseline(cfg, repeats=5)
     rand_best = max(r["test_return_mean"] for r in rand)

@@ -1,5 +1,9 @@
-# TD3 on the single-agent view of ManyAgent Swimmer 2x2 (SPEC §6, thesis §7.3): one env, one
-# update per step, γ = 0.9999 (the thesis's ~460 run over 1M steps).
+# TD3 on the single-agent view of ManyAgent Swimmer 2x2 (SPEC §6, thesis §7.3) as the saved
+# configuration of the thesis's ~460 run (configs/manyagent_swimmer_2x2/td3/
+# td3_1M_big_gamma_config.json; docs/thesis_configs.md §7.5): one env, one update per step,
+# γ 0.9999, 256 units, batch 256, buffer 1M, 25,000 uniform start steps and no update before, σ
+# 0.5 -> 0.05 and target σ 0.5 -> 0.05 (clipped at 0.5) from step 0 over t_max + 25,000,
+# gradient clips 0.5, actor and targets at critic updates 1, 3, 5, ...
 gamma: 0.9999
 batch_size_run: 1
 train_seeding: once      # one env, seeded once (only the thesis's 8-env runs reseed every episode)
@@ -7,17 +11,17 @@ test_nepisode: 10        # one env: 10 test episodes, only the first seeded (wit
 test_seeding: first
 updates_per_round: 0
 t_max: 1000000
-# The method's settings as on the other MuJoCo envs here, not its continuous-Pistonball defaults (algs/td3.yaml).
-# The thesis's own swimmer settings: docs/thesis_configs.md §7.
 actor_hidden_dim: 256
-batch_size: 100
-buffer_size: 1000000
 critic_hidden_dim: 256
-learning_starts: 0
-policy_delay_first: false
+batch_size: 256
+buffer_size: 1000000
+start_steps: 25000
+learning_starts: 25000
+sigma_start: 0.5
 sigma_finish: 0.05
-sigma_schedule: zero
-start_steps: 0
-target_sigma_finish: 0.2
-target_sigma_start: 0.2
+sigma_schedule: zero_plus_start
+sigma_anneal_time: 0
+target_sigma_start: 0.5
+target_sigma_finish: 0.05
+policy_delay_first: true
 exploration_clock: step   # the count at each env step (the 2x2 configurations' counter)
