@@ -111,9 +111,22 @@ def _env_info(cfg: FrozenConfig) -> EnvInfo:
         raise ConfigError(f"env_args: env '{cfg['env']}' could not be built with these env_args "
                           f"({type(e).__name__}: {first})") from None
     try:
-        return env.get_env_info()
+        info = env.get_env_info()
     finally:
         env.close()
+    if cfg.get("test_env_args"):
+        try:
+            test_env = make_env(cfg, test=True)
+        except Exception as e:  # noqa: BLE001 - the env's own check, as above
+            first = (str(e).strip().splitlines() or [""])[0]
+            raise ConfigError(f"test_env_args: the test env could not be built ({first})") from None
+        try:
+            if test_env.get_env_info() != info:
+                raise ConfigError("test_env_args: the test env differs from the training env in its agents, "
+                                  "observation, state or action sizes or episode limit; the policy could not run on it")
+        finally:
+            test_env.close()
+    return info
 
 
 def check_results_path(path: str) -> None:

@@ -174,6 +174,39 @@ def test_reward_follows_the_flagged_direction():
         e.close()
 
 
+def test_left_reward_whole_negates_the_whole_reward_without_the_rotation():
+    """left_reward: whole (the thesis's test episodes): a left episode without the rotation
+    earns minus the Ant's whole reward (alive bonus and costs too); a right one is unchanged."""
+    rng = np.random.default_rng(4)
+    actions = rng.uniform(-1, 1, (20, 2, 4))
+    right = AntDirectionEnv(direction="right", rotate=False, left_reward="whole", **THESIS_OBS)
+    left = AntDirectionEnv(direction="left", rotate=False, left_reward="whole", **THESIS_OBS)
+    for e in (right, left):
+        e.reset(seed=0)
+    for a in actions:
+        (r_right, *_, info), (r_left, *_) = right.step(a), left.step(a)
+        own = info["reward_forward"] + info["reward_survive"] + info["reward_ctrl"] + info["reward_contact"]
+        assert r_right == pytest.approx(own, abs=1e-9) and r_left == pytest.approx(-own, abs=1e-9)
+    assert abs(own) > 0.1
+    for e in (right, left):
+        e.close()
+
+
+def test_test_env_args_apply_to_the_test_env_only():
+    """``test_env_args`` overrides env_args for the test envs (both runners build them so)."""
+    from decomarl.registry import runners
+    from conftest import make_cfg
+    cfg = make_cfg("jad3", "ant_direction", {"test_env_args": {"rotate": False, "left_reward": "whole"},
+                                              "test_nepisode": 2, "batch_size_run": 1, "compile": False})
+    r = runners.get(cfg.runner)(cfg)
+    try:
+        train_env, test_env = r.vec.envs[0], r.test_vec.envs[0]
+        assert (train_env.rotate, train_env.left_reward) == (True, "forward")
+        assert (test_env.rotate, test_env.left_reward) == (False, "whole")
+    finally:
+        r.close()
+
+
 def test_rotation_off_changes_what_the_agents_see_on_left_episodes_only():
     on, off = (AntDirectionEnv(rotate=r, **THESIS_OBS) for r in (True, False))
     a = np.random.default_rng(4).uniform(-1, 1, (2, 4))
@@ -238,6 +271,7 @@ def test_rng_state_resumes_the_directions_and_the_reset_noise():
     ({"direction": "up"}, "env_args.direction"),
     ({"mirror": "flip"}, "env_args.mirror"),
     ({"rotate": "false"}, "env_args.rotate"),
+    ({"left_reward": "all"}, "env_args.left_reward"),
     ({"agent_conf": "8x1"}, "env_args.agent_conf"),
     ({"local_categories": [["qpos", "cinert"]]}, "env_args.local_categories"),
     ({"global_categories": ["cfrc_ext"]}, "env_args.global_categories"),

@@ -336,3 +336,17 @@ def test_shipped_swimmer_tuning_reaches_the_config():
     assert build_config("jad3", "swimmer_10x2", {})["target_sigma_clock"] == "critic_updates"
     assert build_config("jad3", "pistonball_continuous", {})["target_tau"] == 0.005  # the thesis's value elsewhere
     assert build_config("td3", "swimmer", {})["gamma"] == 0.9999
+
+
+@pytest.mark.parametrize("test_env_args, needle", [
+    ({"n_pistons": 5}, "test_env_args: the test env differs from the training env"),  # another agent count
+    ({"n_actions": 4}, "test_env_args: the test env could not be built (env_args.n_actions: must be 2"),
+])
+def test_bad_test_env_args_are_one_line_errors(test_env_args, needle):
+    from decomarl.registry import load_components
+    from decomarl.validate import ConfigError, validate
+    load_components([])
+    cfg = build_config("qmix", "pistonball", {"env_args.n_pistons": 3, "test_env_args": test_env_args})
+    with pytest.raises(ConfigError) as e:
+        validate(cfg)
+    assert str(e.value).startswith(needle) and "\n" not in str(e.value), str(e.value)

@@ -14,6 +14,7 @@ t_max: 100000            # int [1, inf) | env steps
 test_interval: 5000      # int [1, inf) | env steps between test phases
 test_nepisode: 25        # int [1, 1000] | greedy test episodes per test phase
 train_seeding: once      # {once, each_episode} | once: training env i's first episode is seeded with seed + i, then its generator runs on; each_episode: every training episode of env i starts from seed + i (the thesis's 8-env runs: 8 fixed starts)
+test_env_args: null      # map? | overrides of env_args for the test envs only, e.g. {rotate: false} (the Ant evaluated without its rotation); null: the same env_args
 test_seed: 1000000       # int? [0, 4294967295] | test episodes use seeds test_seed .. test_seed + test_nepisode - 1, at every test; null: start from the run's seed (the thesis's code)
 test_seeding: each       # {each, first} | each: seed test_seed + i for test episode i; first: only the first is seeded, the rest continue its env's generator (the thesis's code)
 log_interval: 5000       # int [1, inf) | env steps between console lines (metrics.json is flushed then too)

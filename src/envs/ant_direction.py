@@ -18,7 +18,10 @@ Figure 51: the agent of legs 1, 2 gets legs 3, 4 and the other way round), the t
 and angular velocities reversed and its orientation rotated. The physical robot walks right and
 earns the Ant's own reward, which is the reward for walking left of the robot the agents see, so
 a policy learns both directions with the original reward. ``rotate: false`` (evaluation): the
-agents see and drive the robot as it is, and a left episode rewards walking to -x.
+agents see and drive the robot as it is, and a left episode rewards walking to -x: the forward
+term changes sign (``left_reward: forward``) or the whole reward does (``whole``: alive bonus and
+costs too, as the thesis's test episodes). ``test_env_args`` (a run key) sets these for the test
+episodes alone, e.g. ``{rotate: false, left_reward: whole}`` as the thesis tested.
 
 ``mirror`` picks the turned robot: ``exact`` (default) is the rotation as the physics sees it:
 every hinge's position, velocity and torque moves to its image hinge, with the sign flipped where
@@ -48,6 +51,7 @@ from .mamujoco import MaMuJoCoEnv, import_robotics
 
 RIGHT, LEFT = 1.0, 0.0  # flag values (as in the thesis's code)
 DIRECTIONS = ("alternate", "right", "left")
+LEFT_REWARDS = ("forward", "whole")  # what a left episode without the rotation negates
 MIRRORS = ("exact", "thesis")
 AGENT_CONFS = ("2x4", "2x4d", "4x2")
 #: observation categories the mirror can turn (MuJoCo data fields; cinert is not supported)
@@ -150,12 +154,12 @@ class AntDirectionEnv(MaMuJoCoEnv):
     (alternate, right, left), ``rotate`` (bool) and ``mirror`` (exact, thesis)."""
 
     ARGS = ("agent_conf", "agent_obsk", "local_categories", "global_categories", "add_root_obs",
-            "max_episode_steps", "direction", "rotate", "mirror")
+            "max_episode_steps", "direction", "rotate", "mirror", "left_reward")
 
     def __init__(self, agent_conf: str = "2x4", agent_obsk: int | None = 0,
                  local_categories: list[list[str]] | None = None, global_categories: Sequence[str] | None = None,
                  add_root_obs: bool = False, max_episode_steps: int = 1000, direction: str = "alternate",
-                 rotate: bool = True, mirror: str = "exact", **unknown: Any) -> None:
+                 rotate: bool = True, mirror: str = "exact", left_reward: str = "forward", **unknown: Any) -> None:
         check_env_args("ant_direction", unknown, self.ARGS)
         if agent_conf not in AGENT_CONFS:
             raise ValueError(f"env_args.agent_conf: must be one of {', '.join(AGENT_CONFS)}, got {agent_conf!r}")
@@ -163,6 +167,8 @@ class AntDirectionEnv(MaMuJoCoEnv):
             raise ValueError(f"env_args.direction: must be one of {', '.join(DIRECTIONS)}, got {direction!r}")
         if not isinstance(rotate, bool):
             raise ValueError(f"env_args.rotate: expected a bool (True/False), got {type(rotate).__name__} {rotate!r}")
+        if left_reward not in LEFT_REWARDS:
+            raise ValueError(f"env_args.left_reward: must be one of {', '.join(LEFT_REWARDS)}, got {left_reward!r}")
         if mirror not in MIRRORS:
             raise ValueError(f"env_args.mirror: must be one of {', '.join(MIRRORS)}, got {mirror!r}")
         if agent_obsk is not None and (isinstance(agent_obsk, bool) or not isinstance(agent_obsk, int) or agent_obsk < 0):
@@ -176,7 +182,7 @@ class AntDirectionEnv(MaMuJoCoEnv):
         from gymnasium_robotics.envs.multiagent_mujoco.obsk import build_obs
 
         self._build_obs = build_obs
-        self.direction, self.rotate, self.mirror = direction, rotate, mirror
+        self.direction, self.rotate, self.mirror, self.left_reward = direction, rotate, mirror, left_reward
         self._mirror = AntMirror(self._mj.model, thesis=mirror == "thesis")
         if len(set(self._obs_dims)) != 1:
             raise ValueError(f"env_args: the agents' observations differ in size ({self._obs_dims}); "
@@ -218,7 +224,9 @@ class AntDirectionEnv(MaMuJoCoEnv):
             u = self._mirror.action(u)
         _, reward, terminated, truncated, info = self._base.step(u)
         if self._left and not self._turned:  # walking to -x is what earns the forward term
-            reward -= 2.0 * float(info["reward_forward"])
+            # forward: only the forward term changes sign; whole: the whole reward does (the
+            # thesis's test episodes: alive bonus and costs too)
+            reward = -reward if self.left_reward == "whole" else reward - 2.0 * float(info["reward_forward"])
         self._view = self._obs = self._state = None
         return float(reward), bool(terminated), bool(truncated), dict(info)
 

@@ -36,7 +36,7 @@ class EpisodeRunner:
     def __init__(self, cfg: Any) -> None:
         self.cfg = cfg
         self.env = make_env(cfg)
-        self.test_env = make_env(cfg)
+        self.test_env = make_env(cfg, test=True)
         self.info: EnvInfo = self.env.get_env_info()
         self.recorder = EpisodeRecorder(self.info)
         self.t_env = 0

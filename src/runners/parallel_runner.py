@@ -42,7 +42,7 @@ class ParallelRunner:
             self.vec: Any = SubprocVecEnv(cfg.to_dict(), self.n_envs, cfg.plugins, float(cfg.env_step_timeout))
         else:
             self.vec = InProcessVecEnv([make_env(cfg)])
-        self.test_vec = InProcessVecEnv([make_env(cfg) for _ in range(int(cfg.test_nepisode))])
+        self.test_vec = InProcessVecEnv([make_env(cfg, test=True) for _ in range(int(cfg.test_nepisode))])
         self.info: EnvInfo = self.vec.info()
         self.k = int(cfg.obs_history)
         self.t_env = 0
