@@ -120,6 +120,31 @@ def test_standardised_target_by_hand_from_targets():
     assert r_stats.mean.item() > 3 and abs(g_stats.mean.item()) > 1  # both means are far from 0
 
 
+def test_thesis_standardisation_target_by_hand():
+    """standardisation: thesis (its code): r̃ = (r − μ_r)/σ_r; q' = (Q_targ(s', u*) − μ_G)/σ_G with
+    the statistics from before the batch (μ 0, σ 1 at first); y = r̃ + γ (1 − terminated) q';
+    (μ_G, σ_G) take in y; ỹ = (y − μ_G)/σ_G. Both means are far from 0 here, so leaving either
+    shift out would show."""
+    S, A, B = 3, 4, 8
+    learner = _learner(EnvInfo(1, S, S, 10, "discrete", A), standardisation="thesis")
+    g = torch.Generator().manual_seed(1)
+    r_stats, g_stats = RunningMeanStd(), RunningMeanStd()
+    for _ in range(3):
+        b = _batch(g, B, S, A)
+        b.reward = b.reward + 5.0
+        with torch.no_grad():
+            best = learner.mac.agent(b.next_obs[:, 0]).argmax(-1)
+            next_q = learner.target_agent(b.next_obs[:, 0])[torch.arange(B), best]
+        r_stats.update(b.reward)
+        r = (b.reward - r_stats.mean.float()) / r_stats.var.sqrt().float()
+        q = (next_q - g_stats.mean.float()) / g_stats.var.sqrt().float()
+        y = r + 0.99 * (1 - b.terminated) * q
+        g_stats.update(y)
+        expected = (y - g_stats.mean.float()) / g_stats.var.sqrt().float()
+        torch.testing.assert_close(learner.targets(b), expected)
+    assert r_stats.mean.item() > 3
+
+
 def test_standardised_target_by_hand_from_episodes():
     """return_scale_from: episodes (the default). σ_G = sqrt(E[G²]) / σ_r over the sampled
     returns-to-go G (raw rewards; NaN entries, unknown returns, left out); the bootstrap uses σ_G

@@ -29,6 +29,9 @@ same. Subtracting the mean reward would add −μ_r per step, which with a per-s
 moves long and short episodes' returns apart and can flip the greedy choice (tests/test_dqn.py
 shows one such case). EPyMARL's return standardisation also shifts by μ_G; a shift of every Q
 value alike keeps the argmax, but it is left out here too.
+
+``standardisation: thesis`` (``thesis_targets``) computes the targets as the thesis's code did,
+mean shifts included, for reproducing its DQN runs; it can change the optimal policy.
 """
 from __future__ import annotations
 
@@ -115,6 +118,8 @@ class DQNLearner:
         ``targets`` sqrt(E[y²]) of the bootstrapped targets (see the module doc)."""
         if self.return_stats is None:
             return torch.ones(())
+        if self.cfg.standardisation == "thesis":
+            return self.return_stats.var.float().sqrt().clamp(min=1e-6)
         if self.cfg.return_scale_from == "targets":
             return self.return_stats.rms()
         sigma_r = self.reward_stats.var.float().sqrt().clamp(min=1e-6) if self.reward_stats is not None else 1.0
@@ -130,16 +135,14 @@ class DQNLearner:
 
     def targets(self, batch: TransitionBatch) -> torch.Tensor:
         """ỹ for every transition of the batch (updates the running statistics)."""
+        if self.cfg.standardisation == "thesis":
+            return self.thesis_targets(batch)
         s_next, reward = batch.next_obs[:, 0], batch.reward
         if self.reward_stats is not None:
             self.reward_stats.update(reward)
             reward = self.reward_stats.standardise(reward)  # r̃ = r / σ_r (no shift)
+        q_next_target = self.next_q(s_next)  # Q(s', u*; φ_targ): (B,)
         with torch.no_grad():
-            if self.cfg.double_q:
-                best = self.mac.agent(s_next).max(-1).indices  # u* = argmax_u' Q(s', u'; φ) (max: 2× argmax's speed)
-                q_next_target = q_at(self.target_agent, s_next, best)  # Q(s', u*; φ_targ): (B,)
-            else:
-                q_next_target = self.target_agent(s_next).max(-1).values
             # σ_G · Q(s', u*; φ_targ), with σ_G from before this batch: the network's units so far
             next_q = q_next_target * self.return_scale()
             y = td_target(reward, batch.terminated, next_q, self.gamma)  # r̃ + γ (1 − terminated) ...
@@ -149,6 +152,31 @@ class DQNLearner:
                 else:
                     self._observe_returns(batch)
                 y = y / self.return_scale()  # ỹ = y / σ_G (no shift)
+        return y
+
+    def next_q(self, s_next: torch.Tensor) -> torch.Tensor:
+        """Q(s', u*; φ_targ), u* the online network's argmax (double_q) or the target's own max."""
+        with torch.no_grad():
+            if self.cfg.double_q:
+                best = self.mac.agent(s_next).max(-1).indices  # u* = argmax_u' Q(s', u'; φ) (max: 2× argmax)
+                return q_at(self.target_agent, s_next, best)
+            return self.target_agent(s_next).max(-1).values
+
+    def thesis_targets(self, batch: TransitionBatch) -> torch.Tensor:
+        """``standardisation: thesis``, the thesis's code with its mean shifts:
+        r̃ = (r − μ_r)/σ_r; y = r̃ + γ (1 − terminated) (Q(s', u*; φ_targ) − μ_G)/σ_G with (μ_G, σ_G)
+        from before this batch; then (μ_G, σ_G) take in y and ỹ = (y − μ_G)/σ_G."""
+        reward = batch.reward
+        if self.reward_stats is not None:
+            self.reward_stats.update(reward)
+            reward = self.reward_stats.standardise(reward, shift=True)
+        q_next = self.next_q(batch.next_obs[:, 0])
+        if self.return_stats is not None:
+            q_next = self.return_stats.standardise(q_next, shift=True)
+        y = td_target(reward, batch.terminated, q_next, self.gamma)
+        if self.return_stats is not None:
+            self.return_stats.update(y)
+            y = self.return_stats.standardise(y, shift=True)
         return y
 
     def train(self, batch: TransitionBatch, t_env: int) -> dict[str, float]:

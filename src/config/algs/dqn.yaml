@@ -19,6 +19,7 @@ epsilon_anneal_time: 50000   # int [0, inf) | env steps of the linear ε decay
 double_q: true           # bool | target max at the online network's argmax
 standardise_rewards: true    # bool | divide rewards by their running standard deviation (no mean shift)
 standardise_returns: true    # bool | learn Q / σ_G, σ_G a running scale of the return (no mean shift; see return_scale_from)
+standardisation: scale   # {scale, thesis} | scale: the scales above, no mean shift (keeps the optimal policy); thesis: its code's (r − μ_r)/σ_r, the target net's maxima (x − μ_G)/σ_G and targets (y − μ_G)/σ_G with (μ_G, σ_G) of y (return_scale_from unused)
 return_scale_from: episodes  # {episodes, targets} | σ_G: episodes: root mean square of the sampled returns-to-go of training episodes / σ_r; targets: that of the bootstrapped TD targets (EPyMARL's; feeds on itself, diverges at 10 pistons)
 target_update_mode: soft # {hard, soft} | hard: copy every target_update_interval updates; soft: polyak target_tau per update
 target_update_interval: 200  # int [1, inf) | updates between hard target copies
