@@ -67,6 +67,18 @@ def test_flag_alternates_by_episode_and_is_last_in_obs_and_state():
     plain.close()
 
 
+def test_thesis_numbering_counts_resets_and_goes_left_first():
+    """episode_numbering: count, first_direction: left (the thesis's env): every env's resets
+    count from 0 whatever the seed, and even-numbered episodes go left."""
+    env = AntDirectionEnv(episode_numbering="count", first_direction="left", **THESIS_OBS)
+    flags = [float(env.reset(seed=s)[1][-1]) for s in (7, None, 1_000_001, None, 8)]
+    assert flags == [LEFT, RIGHT, LEFT, RIGHT, LEFT]
+    env.close()
+    seeded = AntDirectionEnv(first_direction="left", **THESIS_OBS)  # numbered by the seed, left first
+    assert [float(seeded.reset(seed=s)[1][-1]) for s in (7, None, 8)] == [RIGHT, LEFT, LEFT]
+    seeded.close()
+
+
 def _mirrored_pair(mirror: str, env_args: dict) -> tuple[AntDirectionEnv, AntDirectionEnv, np.random.Generator]:
     """A left episode with the rotation in a random mid-walk state, and one without it whose
     physical robot is that state turned by 180° (what the rotated episode shows its agents)."""
@@ -272,6 +284,8 @@ def test_rng_state_resumes_the_directions_and_the_reset_noise():
     ({"mirror": "flip"}, "env_args.mirror"),
     ({"rotate": "false"}, "env_args.rotate"),
     ({"left_reward": "all"}, "env_args.left_reward"),
+    ({"episode_numbering": "random"}, "env_args.episode_numbering"),
+    ({"first_direction": "up"}, "env_args.first_direction"),
     ({"agent_conf": "8x1"}, "env_args.agent_conf"),
     ({"local_categories": [["qpos", "cinert"]]}, "env_args.local_categories"),
     ({"global_categories": ["cfrc_ext"]}, "env_args.global_categories"),

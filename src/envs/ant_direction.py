@@ -7,7 +7,9 @@ The MaMuJoCo Ant (``mamujoco`` adapter, scenario ``Ant``) with:
 * ``direction: alternate``: episode ``k`` of this env goes right when ``k`` is even, left when it
   is odd. A seeded reset numbers its episode with the seed and the next unseeded resets count on
   from there, so every test episode (fixed seeds) has the same direction at every test, and a
-  round of ``batch_size_run`` training envs (seeds ``seed + i``) walks both ways. ``right`` /
+  round of ``batch_size_run`` training envs (seeds ``seed + i``) walks both ways
+  (``episode_numbering: count``: each env counts its resets from 0 whatever the seed, and
+  ``first_direction: left`` makes even episodes go left: the thesis's env). ``right`` /
   ``left``: every episode goes that way (e.g. to evaluate one direction);
 * the reward of the direction the agents are shown: the Ant's reward (alive bonus + forward
   velocity - control and contact costs) with the forward term along the flagged direction.
@@ -52,6 +54,7 @@ from .mamujoco import MaMuJoCoEnv, import_robotics
 RIGHT, LEFT = 1.0, 0.0  # flag values (as in the thesis's code)
 DIRECTIONS = ("alternate", "right", "left")
 LEFT_REWARDS = ("forward", "whole")  # what a left episode without the rotation negates
+NUMBERINGS = ("seed", "count")  # how ``alternate`` numbers an episode
 MIRRORS = ("exact", "thesis")
 AGENT_CONFS = ("2x4", "2x4d", "4x2")
 #: observation categories the mirror can turn (MuJoCo data fields; cinert is not supported)
@@ -154,12 +157,13 @@ class AntDirectionEnv(MaMuJoCoEnv):
     (alternate, right, left), ``rotate`` (bool) and ``mirror`` (exact, thesis)."""
 
     ARGS = ("agent_conf", "agent_obsk", "local_categories", "global_categories", "add_root_obs",
-            "max_episode_steps", "direction", "rotate", "mirror", "left_reward")
+            "max_episode_steps", "direction", "rotate", "mirror", "left_reward", "episode_numbering", "first_direction")
 
     def __init__(self, agent_conf: str = "2x4", agent_obsk: int | None = 0,
                  local_categories: list[list[str]] | None = None, global_categories: Sequence[str] | None = None,
                  add_root_obs: bool = False, max_episode_steps: int = 1000, direction: str = "alternate",
-                 rotate: bool = True, mirror: str = "exact", left_reward: str = "forward", **unknown: Any) -> None:
+                 rotate: bool = True, mirror: str = "exact", left_reward: str = "forward",
+                 episode_numbering: str = "seed", first_direction: str = "right", **unknown: Any) -> None:
         check_env_args("ant_direction", unknown, self.ARGS)
         if agent_conf not in AGENT_CONFS:
             raise ValueError(f"env_args.agent_conf: must be one of {', '.join(AGENT_CONFS)}, got {agent_conf!r}")
@@ -167,6 +171,10 @@ class AntDirectionEnv(MaMuJoCoEnv):
             raise ValueError(f"env_args.direction: must be one of {', '.join(DIRECTIONS)}, got {direction!r}")
         if not isinstance(rotate, bool):
             raise ValueError(f"env_args.rotate: expected a bool (True/False), got {type(rotate).__name__} {rotate!r}")
+        for key, value, allowed in (("episode_numbering", episode_numbering, NUMBERINGS),
+                                    ("first_direction", first_direction, ("right", "left"))):
+            if value not in allowed:
+                raise ValueError(f"env_args.{key}: must be one of {', '.join(allowed)}, got {value!r}")
         if left_reward not in LEFT_REWARDS:
             raise ValueError(f"env_args.left_reward: must be one of {', '.join(LEFT_REWARDS)}, got {left_reward!r}")
         if mirror not in MIRRORS:
@@ -183,6 +191,7 @@ class AntDirectionEnv(MaMuJoCoEnv):
 
         self._build_obs = build_obs
         self.direction, self.rotate, self.mirror, self.left_reward = direction, rotate, mirror, left_reward
+        self.numbering, self.left_first = episode_numbering, first_direction == "left"
         self._mirror = AntMirror(self._mj.model, thesis=mirror == "thesis")
         if len(set(self._obs_dims)) != 1:
             raise ValueError(f"env_args: the agents' observations differ in size ({self._obs_dims}); "
@@ -211,8 +220,9 @@ class AntDirectionEnv(MaMuJoCoEnv):
         return self._turned
 
     def reset(self, seed: int | None = None) -> tuple[np.ndarray, np.ndarray]:
-        self._episode = int(seed) if seed is not None else self._episode + 1
-        self._left = self.direction == "left" or (self.direction == "alternate" and self._episode % 2 == 1)
+        self._episode = int(seed) if seed is not None and self.numbering == "seed" else self._episode + 1
+        odd = self._episode % 2 == 1
+        self._left = self.direction == "left" or (self.direction == "alternate" and odd != self.left_first)
         self._turned = self._left and self.rotate
         self._base.reset(seed=seed)
         self._view = self._obs = self._state = None

@@ -15,6 +15,8 @@ env_args:                 # dict | passed to the env adapter
   add_root_obs: false    # bool | true: the torso's qpos (without x/y) and qvel in every observation
   max_episode_steps: 1000  # int [1, inf) | time limit (truncation)
   direction: alternate   # {alternate, right, left} | alternate: even episodes right, odd left (a seeded reset numbers its episode with the seed)
+  episode_numbering: seed  # {seed, count} | alternate: seed: a seeded reset numbers its episode with the seed, unseeded ones count on; count: each env counts its resets from 0 whatever the seed (the thesis's env)
+  first_direction: right  # {right, left} | alternate: the way even-numbered episodes go (the thesis's env: left)
   rotate: true           # bool | left episodes: the agents see and drive the robot turned by 180°; false: the robot as it is, rewarded for walking to -x
   left_reward: forward   # {forward, whole} | a left episode without the rotation: forward: the forward term rewards walking to -x; whole: the whole reward is negated (the thesis's test episodes)
   mirror: exact          # {exact, thesis} | the turned robot: exact (hinge signs follow their axes) or the thesis's relabelling (no signs, quaternion q·z180)
