@@ -172,7 +172,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("recipe", help="experiments/<name>.yaml")
     ap.add_argument("--seeds", type=int, nargs="+", help="replace the recipe's seeds")
     ap.add_argument("--out", metavar="DIR", help="output folder (default <local_results_path>/experiments/<name>)")
-    ap.add_argument("--only", nargs="+", metavar="ID", help="only these runs (ids as the experiment lists them)")
+    ap.add_argument("--only", nargs="+", metavar="ID", help="only these runs (ids as the experiment lists them, "
+                                                          "or step names for all of a step's runs)")
     add_backend_args(ap)
     args = ap.parse_args(own)
     try:

@@ -233,3 +233,13 @@ def test_a_stopped_sweep_stops_its_runs_with_a_checkpoint(tmp_path, signum):
     assert len(runs) == 1 and read_run(runs[0])["status"] == "INTERRUPTED"
     assert glob.glob(os.path.join(runs[0], "models", "*", "checkpoint.pt"))
     assert "1 of 2 runs did not complete" not in out and "2 of 2 runs did not complete" in out
+
+
+def test_only_takes_run_ids_and_step_names():
+    from types import SimpleNamespace
+    from decomarl.sweep.runs import SweepError, select
+    runs = [SimpleNamespace(id=i) for i in ("jad3/1", "jad3/2", "jad3_joint/1", "facmac/1")]
+    assert [r.id for r in select(runs, ["jad3"])] == ["jad3/1", "jad3/2"]  # not jad3_joint
+    assert [r.id for r in select(runs, ["facmac/1", "jad3/2", "facmac"])] == ["facmac/1", "jad3/2"]
+    with pytest.raises(SweepError, match="--only td3: no such run or step"):
+        select(runs, ["td3"])

@@ -106,14 +106,18 @@ def expand(config: str, env_config: str, updates: list[str], grid: list[tuple[st
 
 
 def select(runs: list[RunSpec], only: list[str] | None) -> list[RunSpec]:
-    """The runs named by ``--only`` (all of them without it); an unknown id is an error."""
+    """The runs named by ``--only`` (all of them without it): a run id, or a step name for all
+    of that step's runs (``jad3_individual`` = ``jad3_individual/1 ...``); an unknown one is an error."""
     if not only:
         return runs
     by_id = {r.id: r for r in runs}
-    unknown = [i for i in only if i not in by_id]
-    if unknown:
-        raise SweepError(f"--only {unknown[0]}: no such run (ids: {', '.join(by_id)})")
-    return [by_id[i] for i in dict.fromkeys(only)]
+    picked: list[str] = []
+    for name in only:
+        ids = [name] if name in by_id else [i for i in by_id if i.startswith(f"{name}/")]
+        if not ids:
+            raise SweepError(f"--only {name}: no such run or step (ids: {', '.join(by_id)})")
+        picked += ids
+    return [by_id[i] for i in dict.fromkeys(picked)]
 
 
 def results_path(updates: list[str] | tuple[str, ...]) -> str:
