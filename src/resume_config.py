@@ -1,10 +1,10 @@
 """The config of a resumed run (``with resume=<run dir>``): the run's own ``config.json``, seed
 included, so the run goes on exactly as it started, whatever the YAML defaults are today.
 
-The command line may change only what does not touch the maths (``MAY_CHANGE``: where and how the
-run is recorded and tested, its length, its threads); any other key it sets must equal the run's own value,
-else a one-line ``ConfigError`` names the key. Keys added to the framework since the run started
-take today's defaults (the caller is told which) unless the command line sets them.
+The command line may change only what does not touch the maths (``MAY_CHANGE``: where and how
+the run is recorded and tested, its length, its threads); any other key it sets must equal the
+run's own value, else a one-line ``ConfigError`` names the key. Keys added to the framework since
+the run started take today's defaults (the caller is told which) unless the command line sets them.
 """
 from __future__ import annotations
 

@@ -100,32 +100,32 @@ def check_resume_dir(path: str) -> None:
         raise ConfigError(f"resume={path}: run.json unreadable ({e})") from None
 
 
-def _env_info(cfg: FrozenConfig) -> EnvInfo:
-    """Build the env once as the run will (checks env_args keys and values); its EnvInfo."""
+def _built_info(cfg: FrozenConfig, test: bool) -> EnvInfo:
+    """Build the training (or ``test``) env once as the run will; its EnvInfo. A failure is one
+    line: the env's own ValueError, or an upstream check named with its type."""
     try:
-        env = make_env(cfg)
-    except ValueError as e:
-        raise ConfigError(str(e).splitlines()[0]) from None
-    except Exception as e:  # noqa: BLE001 - an upstream library's own check (AssertionError, ...)
+        env = make_env(cfg, test=test)
+    except Exception as e:  # noqa: BLE001 - ValueError from the adapter, or an upstream library's own check
         first = (str(e).strip().splitlines() or [""])[0]
+        if test:
+            raise ConfigError(f"test_env_args: the test env could not be built ({first})") from None
+        if isinstance(e, ValueError):
+            raise ConfigError(first) from None
         raise ConfigError(f"env_args: env '{cfg['env']}' could not be built with these env_args "
                           f"({type(e).__name__}: {first})") from None
     try:
-        info = env.get_env_info()
+        return env.get_env_info()
     finally:
         env.close()
-    if cfg.get("test_env_args"):
-        try:
-            test_env = make_env(cfg, test=True)
-        except Exception as e:  # noqa: BLE001 - the env's own check, as above
-            first = (str(e).strip().splitlines() or [""])[0]
-            raise ConfigError(f"test_env_args: the test env could not be built ({first})") from None
-        try:
-            if test_env.get_env_info() != info:
-                raise ConfigError("test_env_args: the test env differs from the training env in its agents, "
-                                  "observation, state or action sizes or episode limit; the policy could not run on it")
-        finally:
-            test_env.close()
+
+
+def _env_info(cfg: FrozenConfig) -> EnvInfo:
+    """The env's EnvInfo (checks env_args keys and values); with ``test_env_args``, the test env
+    must have the same spaces and episode limit."""
+    info = _built_info(cfg, test=False)
+    if cfg.get("test_env_args") and _built_info(cfg, test=True) != info:
+        raise ConfigError("test_env_args: the test env differs from the training env in its agents, "
+                          "observation, state or action sizes or episode limit; the policy could not run on it")
     return info
 
 

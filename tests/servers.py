@@ -53,7 +53,7 @@ def _wait(predicate, timeout: float, what: str, log: str | None = None) -> None:
 
 
 def _stop_group(proc: subprocess.Popen, timeout: float = 15.0) -> None:
-    """SIGTERM to the process group ``proc`` leads (its own session), then SIGKILL what is left."""
+    """SIGTERM to the process group ``proc`` leads (started with ``setsid``), then SIGKILL what is left."""
     try:
         pgid = os.getpgid(proc.pid)
     except ProcessLookupError:

@@ -157,7 +157,8 @@ class AntDirectionEnv(MaMuJoCoEnv):
     (alternate, right, left), ``rotate`` (bool) and ``mirror`` (exact, thesis)."""
 
     ARGS = ("agent_conf", "agent_obsk", "local_categories", "global_categories", "add_root_obs",
-            "max_episode_steps", "direction", "rotate", "mirror", "left_reward", "episode_numbering", "first_direction")
+            "max_episode_steps", "direction", "rotate", "mirror", "left_reward", "episode_numbering",
+            "first_direction")
 
     def __init__(self, agent_conf: str = "2x4", agent_obsk: int | None = 0,
                  local_categories: list[list[str]] | None = None, global_categories: Sequence[str] | None = None,
@@ -167,18 +168,14 @@ class AntDirectionEnv(MaMuJoCoEnv):
         check_env_args("ant_direction", unknown, self.ARGS)
         if agent_conf not in AGENT_CONFS:
             raise ValueError(f"env_args.agent_conf: must be one of {', '.join(AGENT_CONFS)}, got {agent_conf!r}")
-        if direction not in DIRECTIONS:
-            raise ValueError(f"env_args.direction: must be one of {', '.join(DIRECTIONS)}, got {direction!r}")
-        if not isinstance(rotate, bool):
-            raise ValueError(f"env_args.rotate: expected a bool (True/False), got {type(rotate).__name__} {rotate!r}")
-        for key, value, allowed in (("episode_numbering", episode_numbering, NUMBERINGS),
+        for key, value, allowed in (("direction", direction, DIRECTIONS), ("mirror", mirror, MIRRORS),
+                                    ("left_reward", left_reward, LEFT_REWARDS),
+                                    ("episode_numbering", episode_numbering, NUMBERINGS),
                                     ("first_direction", first_direction, ("right", "left"))):
             if value not in allowed:
                 raise ValueError(f"env_args.{key}: must be one of {', '.join(allowed)}, got {value!r}")
-        if left_reward not in LEFT_REWARDS:
-            raise ValueError(f"env_args.left_reward: must be one of {', '.join(LEFT_REWARDS)}, got {left_reward!r}")
-        if mirror not in MIRRORS:
-            raise ValueError(f"env_args.mirror: must be one of {', '.join(MIRRORS)}, got {mirror!r}")
+        if not isinstance(rotate, bool):
+            raise ValueError(f"env_args.rotate: expected a bool (True/False), got {type(rotate).__name__} {rotate!r}")
         if agent_obsk is not None and (isinstance(agent_obsk, bool) or not isinstance(agent_obsk, int) or agent_obsk < 0):
             raise ValueError(f"env_args.agent_obsk: expected an int >= 0 or null, got {agent_obsk!r}")
         _check_categories("local_categories", local_categories, LOCAL_CATEGORIES, nested=True)

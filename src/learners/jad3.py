@@ -43,7 +43,9 @@ class JAD3Learner(ActorCriticLearner):
     def __init__(self, mac: Any, info: EnvInfo, cfg: Any) -> None:
         self.check_config(cfg)
         super().__init__(mac, info, cfg)
-        if cfg.target_sigma_clock == "critic_updates":  # the thesis's use_training_steps_to_compute_target_noise
+        # critic_updates: the thesis's use_training_steps_to_compute_target_noise
+        self.sigma_by_updates = cfg.target_sigma_clock == "critic_updates"
+        if self.sigma_by_updates:
             self.target_sigma = LinearSchedule(cfg.target_sigma_start, cfg.target_sigma_finish,
                                                int(cfg.target_sigma_anneal_time))
         else:
@@ -56,7 +58,7 @@ class JAD3Learner(ActorCriticLearner):
     def target_sigma_now(self, t_env: int) -> float:
         """σ_target at this update: read at the env step count, or (``target_sigma_clock:
         critic_updates``) at the number of critic updates done before it."""
-        return self.target_sigma(self.n_critic_updates if self.cfg.target_sigma_clock == "critic_updates" else t_env)
+        return self.target_sigma(self.n_critic_updates if self.sigma_by_updates else t_env)
 
     def target_noise(self, batch: TransitionBatch, t_env: int) -> torch.Tensor:
         """ξ ~ clip(N(0, σ_target,t), −c, c) for every target action."""
