@@ -122,6 +122,20 @@ def test_thesis_attention_by_hand():
     assert not torch.allclose(net(x0), standard_keys, atol=1e-3)
 
 
+@pytest.mark.parametrize("variant", ["thesis", "standard"])
+def test_n_out_computes_the_first_tokens_outputs_only(variant):
+    """``n_out``: the last block's queries are the first ``n_out`` tokens; their outputs equal the
+    full pass's (earlier blocks still refine every token, keys and values come from all)."""
+    torch.manual_seed(2)
+    net = TokenTransformer(8, 2, blocks=3, ff_mult=2, variant=variant)
+    x = torch.randn(5, 7, 8)
+    full = net(x)
+    for n in (1, 4):
+        part = net(x, n_out=n)
+        assert part.shape == (5, n, 8)
+        torch.testing.assert_close(part, full[:, :n], rtol=1e-6, atol=1e-6)
+
+
 def test_thesis_mixer_reads_its_weights_from_the_tokens():
     """W1[a] = |ĥ^a|, b1 = ŵ^{b1}, W2 = |ŵ^{W2}|, b2 = relu(lin(ŵ^{b2})) at the first step (w_0 = 0)."""
     torch.manual_seed(1)

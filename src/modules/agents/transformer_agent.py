@@ -52,16 +52,21 @@ class _Block(nn.Module):
         self.norm1, self.norm2 = nn.LayerNorm(embed), nn.LayerNorm(embed)
         self.ff1, self.ff2 = nn.Linear(embed, ff_mult * embed), nn.Linear(ff_mult * embed, embed)
 
-    def forward(self, x: torch.Tensor, memory: torch.Tensor) -> torch.Tensor:
+    def forward(self, x: torch.Tensor, memory: torch.Tensor, n_out: int | None = None) -> torch.Tensor:
+        """``x (M, L, E)`` -> ``(M, n_out or L, E)``: with ``n_out`` only the first ``n_out`` tokens
+        are queries (their outputs are the same as without it; the others are not computed)."""
         M, L, _ = x.shape
         H, d = self.heads, self.head_dim
+        x_out = x if n_out is None else x[:, :n_out]
+        n = x_out.shape[1]
         if self.qkv is not None:
             q, k, v = self.qkv(x).view(M, L, 3, H, d).permute(2, 0, 3, 1, 4)
+            q = q[:, :, :n]
         else:
-            q = self.q(x).view(M, L, H, d).transpose(1, 2)
+            q = self.q(x_out).view(M, n, H, d).transpose(1, 2)
             k, v = self.kv(memory).view(M, memory.shape[1], 2, H, d).permute(2, 0, 3, 1, 4)
-        att = F.scaled_dot_product_attention(q, k, v)  # softmax(q kᵀ / √d) v per head: (M, H, L, d)
-        x = self.norm1(x + self.out(att.transpose(1, 2).reshape(M, L, H * d)))
+        att = F.scaled_dot_product_attention(q, k, v)  # softmax(q kᵀ / √d) v per head: (M, H, n, d)
+        x = self.norm1(x_out + self.out(att.transpose(1, 2).reshape(M, n, H * d)))
         return self.norm2(x + self.ff2(F.relu(self.ff1(x))))
 
 
@@ -79,11 +84,12 @@ class TokenTransformer(nn.Module):
         self.variant = variant
         self.layers = nn.ModuleList(_Block(embed, heads, ff_mult, variant) for _ in range(blocks))
 
-    def forward(self, x: torch.Tensor) -> torch.Tensor:
-        """``(M, L, E)`` -> ``(M, L, E)``."""
-        memory = x
-        for layer in self.layers:
-            x = layer(x, memory if self.variant == "thesis" else x)
+    def forward(self, x: torch.Tensor, n_out: int | None = None) -> torch.Tensor:
+        """``(M, L, E)`` -> ``(M, L, E)``, or only the first ``n_out`` tokens ``(M, n_out, E)``: the
+        last block then computes no other token's output (the caller reads none)."""
+        memory, last = x, len(self.layers) - 1
+        for i, layer in enumerate(self.layers):
+            x = layer(x, memory if self.variant == "thesis" else x, n_out if i == last else None)
         return x
 
 
@@ -147,8 +153,7 @@ class TransformerAgent(nn.Module):
 
     def _step(self, tokens: torch.Tensor, hidden: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """``tokens (M, L, E)``, ``hidden (M, E)`` -> ``q (M, A)``, ``ĥ (M, E)``."""
-        out = self.transformer(torch.cat([hidden.unsqueeze(1), tokens], dim=1))
-        h = out[:, 0]
+        h = self.transformer(torch.cat([hidden.unsqueeze(1), tokens], dim=1), n_out=1)[:, 0]  # ĥ
         return self.q_head(h), h
 
     def forward(self, inputs: torch.Tensor, hidden: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:

@@ -95,11 +95,11 @@ class TransformerMixer(nn.Module):
         if not self.recurrent:  # every step at once
             w = self.weight_tokens.expand(B, T, 3, self.embed)
             x = torch.cat([agents_tok, w, ents], dim=2).flatten(0, 1)
-            return self._mix(agent_qs.reshape(B * T, N), self.transformer(x), N).view(B, T, 1)
+            return self._mix(agent_qs.reshape(B * T, N), self.transformer(x, n_out=N + 3), N).view(B, T, 1)
         token_type = 0 if self.variant == "thesis" else self.weight_tokens
         w, outs = agent_qs.new_zeros(B, 3, self.embed), []  # w_0 = 0
         for a_t, e_t, q_t in zip(agents_tok.unbind(1), ents.unbind(1), agent_qs.unbind(1)):
-            out = self.transformer(torch.cat([a_t, w + token_type, e_t], dim=1))
+            out = self.transformer(torch.cat([a_t, w + token_type, e_t], dim=1), n_out=N + 3)  # entities' outputs unread
             outs.append(self._mix(q_t, out, N))
             w = out[:, N:N + 3]  # ŵ_t carries to step t + 1
         return torch.stack(outs, dim=1)
