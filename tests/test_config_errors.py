@@ -336,6 +336,12 @@ def test_shipped_swimmer_tuning_reaches_the_config():
     assert build_config("jad3", "swimmer_10x2", {})["target_sigma_clock"] == "critic_updates"
     assert build_config("jad3", "pistonball_continuous", {})["target_tau"] == 0.005  # the thesis's value elsewhere
     assert build_config("td3", "swimmer", {})["gamma"] == 0.9999
+    iql = build_config("iql_continuous", "swimmer", {})  # its 8-env saved configuration (figure 43)
+    assert (iql["actor_groups"], iql["critic_groups"], iql["critic_lr"], iql["start_steps"]) == \
+        ("individual", "shared", 0.0005, 10000)
+    maddpg = build_config("maddpg", "swimmer", {})
+    assert (maddpg["sigma_start"], maddpg["sigma_finish"], maddpg["actor_lr"], maddpg["buffer_size"]) == \
+        (0.2, 0.15, 0.0005, 500000)
 
 
 @pytest.mark.parametrize("test_env_args, needle", [
