@@ -31,7 +31,16 @@ shows one such case). EPyMARL's return standardisation also shifts by μ_G; a sh
 value alike keeps the argmax, but it is left out here too.
 
 ``standardisation: thesis`` (``thesis_targets``) computes the targets as the thesis's code did,
-mean shifts included, for reproducing its DQN runs; it can change the optimal policy.
+mean shifts included, for reproducing its DQN runs; it can change the optimal policy. It also
+changes the discount: the network regresses on ỹ = (y − μ_G)/σ_G while the bootstrap reads its
+output as if it were in y's units, q' = (Q(s', u*; φ_targ) − μ_G)/σ_G, so
+
+    ỹ = const + r̃ / σ_G + (γ / σ_G²) · Q(s', u*; φ_targ),
+
+a Bellman backup with discount γ / σ_G². With σ_G ≈ 1.3–1.4 (10 pistons) that is ≈ 0.54 instead
+of 0.99: a short-horizon, strongly contracting backup. ``scale`` keeps γ, and with γ = 0.99 and
+the max over 1,024 or 32,768 joint actions its Q values diverge on Pistonball (docs/results.md
+§6); the thesis's runs are reproduced with ``thesis``.
 """
 from __future__ import annotations
 

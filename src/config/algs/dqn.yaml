@@ -4,7 +4,9 @@
 # (scales only; the return's scale from the training episodes' returns, see src/learners/dqn.py);
 # soft τ 0.005 per update; batch 256 random transitions from a 100k buffer, one update per new
 # transition; clip 500; Adam ε 1e-4; ε 1 -> 0.05 over 50k.
-# The thesis's runs used 10 pistons: `with env_args.n_pistons=10`.
+# The thesis's runs used 10 pistons and its code's standardisation:
+# `with env_args.n_pistons=10 standardisation=thesis`. The scale-only default keeps γ 0.99 and the
+# task's optimal policy, and its Q values diverge on Pistonball from 10 pistons (docs/results.md §6).
 learner: dqn             # str | learner (registry `learners`)
 mac: dqn
 runner: parallel
