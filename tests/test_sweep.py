@@ -210,12 +210,14 @@ def _alive_with(tag: str) -> list[int]:
 @pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
 def test_a_stopped_sweep_stops_its_runs_with_a_checkpoint(tmp_path, signum):
     """Ctrl-C or SIGTERM to the sweep: the running run gets SIGTERM, saves a checkpoint and ends
-    INTERRUPTED; the run not yet started never starts; no run process outlives the sweep."""
+    INTERRUPTED; the run not yet started never starts; no run process outlives the sweep. The
+    sweep starts with SIGINT ignored, as a background job (``cmd &`` in a script) does."""
     res = tmp_path / "res"
     args = ["--config=qmix", "--env-config=pistonball", "--seeds", "1", "2", "--backend", "local",
             "with", *TINY, "t_max=1000000", f"local_results_path={res}"]
     sweep = subprocess.Popen([sys.executable, "-m", "decomarl.sweep", *args], cwd=str(tmp_path),
-                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                             preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_IGN))  # noqa: PLW1509
     try:
         deadline = time.time() + 120
         while not glob.glob(str(res / "sacred" / "*" / "*" / "1" / "metrics.json")):  # training started
@@ -227,8 +229,11 @@ def test_a_stopped_sweep_stops_its_runs_with_a_checkpoint(tmp_path, signum):
     finally:
         if sweep.poll() is None:
             sweep.kill()
+        orphans = _alive_with(str(res))
+        for pid in orphans:  # a failed test must not leave a training run behind
+            os.kill(pid, signal.SIGKILL)
     assert sweep.returncode == 130, out[-2000:] + err[-2000:]
-    assert not _alive_with(str(res)), "a run outlived its sweep"
+    assert not orphans, "a run outlived its sweep"
     runs = sacred_run_dirs(str(res))
     assert len(runs) == 1 and read_run(runs[0])["status"] == "INTERRUPTED"
     assert glob.glob(os.path.join(runs[0], "models", "*", "checkpoint.pt"))

@@ -151,7 +151,9 @@ def execute(runs: list[RunSpec], backend: Backend) -> tuple[list[RunResult], boo
 def sigterm_as_ctrl_c() -> Iterator[None]:
     """While the sweep waits for its runs, SIGTERM (``kill``, a scheduler stopping the job that
     runs the sweep) stops it as Ctrl-C does: runs not started are dropped, running ones get
-    SIGTERM, save a checkpoint and end INTERRUPTED (resumable), never left orphaned."""
+    SIGTERM, save a checkpoint and end INTERRUPTED (resumable), never left orphaned. SIGINT is
+    caught here too: a sweep started in the background (``cmd &`` in a script) inherits SIGINT
+    ignored, and ``kill -INT`` must stop it all the same."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
@@ -159,11 +161,12 @@ def sigterm_as_ctrl_c() -> Iterator[None]:
     def _interrupt(signum: int, frame: Any) -> None:  # noqa: ARG001 - signal handler signature
         raise KeyboardInterrupt
 
-    previous = signal.signal(signal.SIGTERM, _interrupt)
+    previous = {sig: signal.signal(sig, _interrupt) for sig in (signal.SIGTERM, signal.SIGINT)}
     try:
         yield
     finally:
-        signal.signal(signal.SIGTERM, previous)
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
 
 
 def replace_only(argv: list[str], ids: list[str]) -> list[str]:
