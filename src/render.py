@@ -130,8 +130,9 @@ def render_configs(config: dict[str, Any]) -> tuple[FrozenConfig, FrozenConfig]:
     """(the config the runner and learner are built from, the one the rendering env is built from).
 
     The runner gets one env in this process and one test env (``batch_size_run`` and
-    ``test_nepisode`` 1: its own envs are not played), and no compiled losses (no updates run)."""
-    base = {**config, "batch_size_run": 1, "test_nepisode": 1}
+    ``test_nepisode`` 1: its own envs are not played), no compiled losses (no updates run) and the
+    CPU (a run trained on a GPU renders anywhere)."""
+    base = {**config, "batch_size_run": 1, "test_nepisode": 1, "device": "cpu"}
     if "compile" in base:
         base["compile"] = False
     env_args = dict(base["env_args"] or {})

@@ -2,7 +2,7 @@
 included, so the run goes on exactly as it started, whatever the YAML defaults are today.
 
 The command line may change only what does not touch the maths (``MAY_CHANGE``: where and how
-the run is recorded and tested, its length, its threads); any other key it sets must equal the
+the run is recorded and tested, its length, its threads, its device); any other key it sets must equal the
 run's own value, else a one-line ``ConfigError`` names the key. Keys added to the framework since
 the run started take today's defaults (the caller is told which) unless the command line sets them.
 """
@@ -17,7 +17,7 @@ from .config_loader import ConfigError, build_config, command_line_values, flatt
 MAY_CHANGE = frozenset({
     "resume", "t_max", "use_tqdm", "use_tensorboard", "local_results_path", "observers", "sql_url", "mongo_url",
     "env_step_timeout", "save_model", "save_model_interval", "save_buffer", "log_interval", "keep_freed_memory",
-    "torch_threads", "test_interval",
+    "torch_threads", "test_interval", "device",  # another device: the same maths, other float rounding
 })
 
 

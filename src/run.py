@@ -28,6 +28,7 @@ from .registry import buffers, controllers, learners, runners
 from .utils.checkpoint import (check_fits, check_meta, generators, global_rng_state, load_checkpoint,
                                run_meta, save_checkpoint, set_global_rng_state)
 from .utils.allocator import keep_freed_memory
+from .utils.device import device_of
 from .utils.logging import Logger, mean_stats
 from .utils.sacred_files import trim_metrics
 from .utils.transfer import transfer_weights
@@ -73,7 +74,8 @@ class Experiment:
         self.runner.setup(self.mac)
         self.learner = learners.get(cfg.learner)(self.mac, self.info, cfg)
         self.buffer = buffers.get(self.learner.buffer)(self.info, int(cfg.buffer_size), seed=int(cfg.seed),
-                                                       obs_dim=getattr(self.mac, "input_dim", None))
+                                                       obs_dim=getattr(self.mac, "input_dim", None),
+                                                       device=device_of(cfg))
         self.loop = LoopState()
         self.stop_signal: int | None = None
         self.last_checkpoint: str | None = None

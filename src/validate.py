@@ -17,6 +17,7 @@ from .modules.grouping import AgentGroups
 from .registry import agents, controllers, envs, learners, mixers, runners
 from .runners.make_env import make_env
 from .utils.checkpoint import check_fits, check_meta, load_checkpoint, run_meta
+from .utils.device import resolve_device
 from .utils.transfer import declared, read_source, transfer_state
 
 
@@ -78,6 +79,10 @@ def _related_keys(cfg: Mapping[str, Any]) -> None:
         raise ConfigError("transfer_from: starts a run from another run's agent weights; leave checkpoint_path "
                           "unset (it loads a checkpoint of this very config)")
     check_resume_alone(cfg)
+    try:
+        resolve_device(cfg.get("device") or "cpu")
+    except ValueError as e:
+        raise ConfigError(str(e)) from None
 
 
 def check_resume_alone(cfg: Mapping[str, Any]) -> None:

@@ -3,6 +3,8 @@ from __future__ import annotations
 
 import torch
 
+from ..utils.device import draw
+
 
 def epsilon_greedy(q: torch.Tensor, avail: torch.Tensor, epsilon: float,
                    generator: torch.Generator | None = None) -> torch.Tensor:
@@ -11,6 +13,8 @@ def epsilon_greedy(q: torch.Tensor, avail: torch.Tensor, epsilon: float,
     greedy = masked.argmax(dim=-1)
     if epsilon <= 0:
         return greedy
-    random = torch.multinomial(avail.reshape(-1, avail.shape[-1]).float(), 1, generator=generator).view(greedy.shape)
-    pick_random = torch.rand(greedy.shape, generator=generator) < epsilon
+    home = generator.device if generator is not None else q.device  # the draws: on the generator's device
+    weights = avail.reshape(-1, avail.shape[-1]).float().to(home)
+    random = torch.multinomial(weights, 1, generator=generator).view(greedy.shape).to(q.device)
+    pick_random = draw(torch.rand, greedy.shape, generator=generator, device=q.device) < epsilon
     return torch.where(pick_random, random, greedy)

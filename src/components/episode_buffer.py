@@ -13,6 +13,7 @@ import torch
 
 from ..envs.base import EnvInfo
 from ..registry import buffers
+from ..utils.device import host_to_device
 from .ring import load_ring, ring_state
 
 
@@ -68,32 +69,35 @@ class EpisodeRecorder:
 
 @buffers.register("episode")
 class EpisodeBuffer:
-    """Ring buffer of ``capacity`` episodes, sampled uniformly."""
+    """Ring buffer of ``capacity`` episodes on ``device``, sampled uniformly (the episode lengths
+    and the sampling generator stay on the CPU)."""
 
-    def __init__(self, info: EnvInfo, capacity: int, seed: int = 0, obs_dim: int | None = None) -> None:
+    def __init__(self, info: EnvInfo, capacity: int, seed: int = 0, obs_dim: int | None = None,
+                 device: torch.device | str = "cpu") -> None:
         T, N = info.episode_limit, info.n_agents
-        self.capacity = capacity
-        self.obs = torch.zeros(capacity, T + 1, N, info.obs_shape)
-        self.state = torch.zeros(capacity, T + 1, info.state_shape)
-        self.avail_actions = torch.ones(capacity, T + 1, N, info.n_actions)
-        self.actions = torch.zeros(capacity, T, N, dtype=torch.long)
-        self.reward = torch.zeros(capacity, T)
-        self.terminated = torch.zeros(capacity, T)
-        self.truncated = torch.zeros(capacity, T)
-        self.filled = torch.zeros(capacity, T)
-        self.lengths = torch.zeros(capacity, dtype=torch.long)
+        self.capacity, self.device = capacity, torch.device(device)
+        on = {"device": self.device}
+        self.obs = torch.zeros(capacity, T + 1, N, info.obs_shape, **on)
+        self.state = torch.zeros(capacity, T + 1, info.state_shape, **on)
+        self.avail_actions = torch.ones(capacity, T + 1, N, info.n_actions, **on)
+        self.actions = torch.zeros(capacity, T, N, dtype=torch.long, **on)
+        self.reward = torch.zeros(capacity, T, **on)
+        self.terminated = torch.zeros(capacity, T, **on)
+        self.truncated = torch.zeros(capacity, T, **on)
+        self.filled = torch.zeros(capacity, T, **on)
+        self.lengths = torch.zeros(capacity, dtype=torch.long, device="cpu")
         self.index, self.size = 0, 0
         self.generator = torch.Generator().manual_seed(seed)
 
     def insert(self, ep: EpisodeRecorder) -> None:
-        i, L = self.index, ep.length
-        self.obs[i] = torch.from_numpy(ep.obs)
-        self.state[i] = torch.from_numpy(ep.state)
-        self.avail_actions[i] = torch.from_numpy(ep.avail)
-        self.actions[i] = torch.from_numpy(ep.actions)
-        self.reward[i] = torch.from_numpy(ep.reward)
-        self.terminated[i] = torch.from_numpy(ep.terminated)
-        self.truncated[i] = torch.from_numpy(ep.truncated)
+        i, L, dev = self.index, ep.length, self.device
+        self.obs[i] = host_to_device(ep.obs, dev)
+        self.state[i] = host_to_device(ep.state, dev)
+        self.avail_actions[i] = host_to_device(ep.avail, dev)
+        self.actions[i] = host_to_device(ep.actions, dev)
+        self.reward[i] = host_to_device(ep.reward, dev)
+        self.terminated[i] = host_to_device(ep.terminated, dev)
+        self.truncated[i] = host_to_device(ep.truncated, dev)
         self.filled[i] = 0
         self.filled[i, :L] = 1
         self.lengths[i] = L
@@ -104,8 +108,9 @@ class EpisodeBuffer:
         return self.size >= batch_size
 
     def sample(self, batch_size: int) -> EpisodeBatch:
-        idx = torch.randperm(self.size, generator=self.generator)[:batch_size]  # without replacement
+        idx = torch.randperm(self.size, generator=self.generator, device="cpu")[:batch_size]  # without replacement
         T = int(self.lengths[idx].max())  # cut to the longest sampled episode
+        idx = idx.to(self.device)
         return EpisodeBatch(
             obs=self.obs[idx, :T + 1], state=self.state[idx, :T + 1],
             avail_actions=self.avail_actions[idx, :T + 1], actions=self.actions[idx, :T],

@@ -5,13 +5,15 @@ from __future__ import annotations
 import torch
 import torch.nn.functional as F
 
+from ..utils.device import draw
+
 UNAVAILABLE = -1e10  # logit of an unavailable action: never sampled, finite (no NaN in softmax)
 
 
 def sample_gumbel(shape: torch.Size | tuple[int, ...], generator: torch.Generator | None = None,
-                  dtype: torch.dtype = torch.float32) -> torch.Tensor:
-    """Standard Gumbel noise g = −log(−log U), U ~ U(0, 1), drawn from ``generator``."""
-    u = torch.rand(shape, generator=generator, dtype=dtype)
+                  dtype: torch.dtype = torch.float32, device: torch.device | str = "cpu") -> torch.Tensor:
+    """Standard Gumbel noise g = −log(−log U), U ~ U(0, 1), drawn from ``generator``, on ``device``."""
+    u = draw(torch.rand, shape, generator=generator, device=torch.device(device), dtype=dtype)
     tiny = torch.finfo(dtype).tiny
     return -torch.log((-torch.log(u.clamp(min=tiny))).clamp(min=tiny))
 
@@ -36,4 +38,4 @@ def gumbel_softmax(logits: torch.Tensor, temperature: float = 1.0, generator: to
                    avail: torch.Tensor | None = None) -> torch.Tensor:
     """``gumbel_softmax_st`` with fresh noise from ``generator`` and unavailable actions masked."""
     logits = mask_unavailable(logits, avail)
-    return gumbel_softmax_st(logits, temperature, sample_gumbel(logits.shape, generator, logits.dtype))
+    return gumbel_softmax_st(logits, temperature, sample_gumbel(logits.shape, generator, logits.dtype, logits.device))

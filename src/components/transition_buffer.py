@@ -15,6 +15,7 @@ import torch
 
 from ..envs.base import EnvInfo
 from ..registry import buffers
+from ..utils.device import host_to_device
 from .ring import load_ring, ring_state
 
 
@@ -56,27 +57,34 @@ def _field(chunk: TransitionChunk, name: str) -> np.ndarray:
 
 @buffers.register("transition")
 class TransitionBuffer:
-    """Ring buffer of ``capacity`` transitions, sampled uniformly with replacement."""
+    """Ring buffer of ``capacity`` transitions on ``device``, sampled uniformly with replacement
+    (the sampling generator stays on the CPU)."""
 
-    def __init__(self, info: EnvInfo, capacity: int, seed: int = 0, obs_dim: int | None = None) -> None:
+    def __init__(self, info: EnvInfo, capacity: int, seed: int = 0, obs_dim: int | None = None,
+                 device: torch.device | str = "cpu") -> None:
         F, N, A = obs_dim or info.obs_shape, info.n_agents, info.n_actions
-        self.capacity = capacity
-        self.obs = torch.zeros(capacity, N, F)
-        self.next_obs = torch.zeros(capacity, N, F)
-        self.state = torch.zeros(capacity, info.state_shape)
-        self.next_state = torch.zeros(capacity, info.state_shape)
-        self.actions = torch.zeros(capacity, N, A)
-        self.reward = torch.zeros(capacity)
-        self.terminated = torch.zeros(capacity)
-        self.return_to_go = torch.zeros(capacity)
+        self.capacity, self.device = capacity, torch.device(device)
+        on = {"device": self.device}
+        self.obs = torch.zeros(capacity, N, F, **on)
+        self.next_obs = torch.zeros(capacity, N, F, **on)
+        self.state = torch.zeros(capacity, info.state_shape, **on)
+        self.next_state = torch.zeros(capacity, info.state_shape, **on)
+        self.actions = torch.zeros(capacity, N, A, **on)
+        self.reward = torch.zeros(capacity, **on)
+        self.terminated = torch.zeros(capacity, **on)
+        self.return_to_go = torch.zeros(capacity, **on)
         self.index, self.size = 0, 0
         self.generator = torch.Generator().manual_seed(seed)
 
+    def slots(self, n: int) -> torch.Tensor:
+        """The ring positions of the next ``n`` inserted transitions, on the buffer's device."""
+        return (self.index + torch.arange(n, device=self.device)) % self.capacity
+
     def insert(self, chunk: TransitionChunk) -> None:
         n = chunk.n_samples
-        idx = (self.index + torch.arange(n)) % self.capacity
+        idx = self.slots(n)
         for name in self.FIELDS:
-            getattr(self, name)[idx] = torch.as_tensor(_field(chunk, name), dtype=torch.float32)
+            getattr(self, name)[idx] = host_to_device(_field(chunk, name), self.device, torch.float32)
         self.index = (self.index + n) % self.capacity
         self.size = min(self.size + n, self.capacity)
 
@@ -92,11 +100,11 @@ class TransitionBuffer:
     def load_state_dict(self, d: dict) -> None:
         """Restore ``state_dict()``; one saved without returns-to-go leaves them NaN (unknown)."""
         if "return_to_go" not in d:
-            d = {**d, "return_to_go": torch.full((int(d["size"]),), float("nan"))}
+            d = {**d, "return_to_go": torch.full((int(d["size"]),), float("nan"), device="cpu")}
         load_ring(self, d, self.FIELDS)
 
     def sample(self, batch_size: int) -> TransitionBatch:
-        idx = torch.randint(0, self.size, (batch_size,), generator=self.generator)
+        idx = torch.randint(0, self.size, (batch_size,), generator=self.generator, device="cpu").to(self.device)
         return TransitionBatch(self.obs[idx], self.state[idx], self.actions[idx], self.reward[idx],
                                self.terminated[idx], self.next_obs[idx], self.next_state[idx],
                                self.return_to_go[idx])
@@ -107,15 +115,16 @@ class DiscreteTransitionBuffer(TransitionBuffer):
     """``TransitionBuffer`` for discrete actions: one action index per agent, ``actions (B, N)``
     long, so that a large action space (DQN's joint actions) costs one integer per transition."""
 
-    def __init__(self, info: EnvInfo, capacity: int, seed: int = 0, obs_dim: int | None = None) -> None:
-        super().__init__(replace(info, n_actions=1), capacity, seed=seed, obs_dim=obs_dim)
-        self.actions = torch.zeros(capacity, info.n_agents, dtype=torch.long)
+    def __init__(self, info: EnvInfo, capacity: int, seed: int = 0, obs_dim: int | None = None,
+                 device: torch.device | str = "cpu") -> None:
+        super().__init__(replace(info, n_actions=1), capacity, seed=seed, obs_dim=obs_dim, device=device)
+        self.actions = torch.zeros(capacity, info.n_agents, dtype=torch.long, device=self.device)
 
     def insert(self, chunk: TransitionChunk) -> None:
         n = chunk.n_samples
-        idx = (self.index + torch.arange(n)) % self.capacity
+        idx = self.slots(n)
         for name in self.FIELDS:
             dest = getattr(self, name)
-            dest[idx] = torch.as_tensor(_field(chunk, name)).to(dest.dtype).reshape(n, *dest.shape[1:])
+            dest[idx] = host_to_device(_field(chunk, name), self.device, dest.dtype).reshape(n, *dest.shape[1:])
         self.index = (self.index + n) % self.capacity
         self.size = min(self.size + n, self.capacity)

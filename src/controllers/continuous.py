@@ -15,12 +15,13 @@ from ..components.obs_history import feature_dim
 from ..envs.base import EnvInfo
 from ..modules.grouping import AgentGroups
 from ..registry import agents, controllers
+from ..utils.device import device_of, draw
 from ..utils.schedules import sigma_schedule
 
 
 def add_agent_id(x: torch.Tensor, n_agents: int) -> torch.Tensor:
     """Append a one-hot agent id to ``(..., N, F)`` inputs."""
-    eye = torch.eye(n_agents, dtype=x.dtype).expand(*x.shape[:-2], n_agents, n_agents)
+    eye = torch.eye(n_agents, dtype=x.dtype, device=x.device).expand(*x.shape[:-2], n_agents, n_agents)
     return torch.cat([x, eye], dim=-1)
 
 
@@ -44,6 +45,8 @@ class ContinuousController(nn.Module):
         self.sigma = sigma_schedule(cfg.sigma_start, cfg.sigma_finish, cfg)
         self.start_steps = int(cfg.start_steps)
         self.generator = torch.Generator().manual_seed(int(cfg.seed))
+        self.device = device_of(cfg)
+        self.to(self.device)  # built on the CPU first: the same initial weights on every device
 
     def _inputs(self, obs: torch.Tensor) -> torch.Tensor:
         return add_agent_id(obs, self.n_agents) if self.obs_agent_id else obs
@@ -65,13 +68,15 @@ class ContinuousController(nn.Module):
 
     @torch.no_grad()
     def select_actions(self, obs: torch.Tensor, avail: torch.Tensor | None, t_env: int, test_mode: bool) -> torch.Tensor:
+        """``obs (B, N, F)`` -> actions ``(B, N, A)`` in the Box (on the run's device)."""
+        obs = obs.to(self.device)
         if test_mode:
             return self(obs)
         shape = (*obs.shape[:-1], self.action_dim)
         if t_env < self.start_steps:
-            u = torch.rand(shape, generator=self.generator)
+            u = draw(torch.rand, shape, generator=self.generator, device=self.device)
             return self.low + u * (self.high - self.low)
-        noise = torch.randn(shape, generator=self.generator) * self.sigma(t_env)
+        noise = draw(torch.randn, shape, generator=self.generator, device=self.device) * self.sigma(t_env)
         return self.clip(self(obs) + noise)
 
     def exploration(self, t_env: int) -> dict[str, float]:

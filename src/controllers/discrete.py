@@ -12,6 +12,7 @@ from ..components.episode_buffer import EpisodeBatch
 from ..envs.base import EnvInfo
 from ..modules.grouping import AgentGroups
 from ..registry import agents, controllers
+from ..utils.device import device_of
 from ..utils.schedules import LinearSchedule
 
 
@@ -34,6 +35,8 @@ class DiscreteController(nn.Module):
         self.generator = torch.Generator().manual_seed(int(cfg.seed))
         self.hidden: torch.Tensor | None = None
         self.last_actions: torch.Tensor | None = None
+        self.device = device_of(cfg)
+        self.to(self.device)  # built on the CPU first: the same initial weights on every device
 
     def build_inputs(self, obs: torch.Tensor, last_actions: torch.Tensor | None) -> torch.Tensor:
         """``obs (..., N, O)``, ``last_actions (..., N)`` long (or None at t=0) -> ``(..., N, in)``."""
@@ -44,7 +47,7 @@ class DiscreteController(nn.Module):
             else:
                 parts.append(F.one_hot(last_actions, self.n_actions).to(obs.dtype))
         if self.obs_agent_id:
-            eye = torch.eye(self.n_agents, dtype=obs.dtype)
+            eye = torch.eye(self.n_agents, dtype=obs.dtype, device=obs.device)
             parts.append(eye.expand(*obs.shape[:-2], self.n_agents, self.n_agents))
         return torch.cat(parts, dim=-1)
 
@@ -54,7 +57,8 @@ class DiscreteController(nn.Module):
 
     @torch.no_grad()
     def select_actions(self, obs: torch.Tensor, avail: torch.Tensor, t_env: int, test_mode: bool) -> torch.Tensor:
-        """One environment step for ``B`` envs: ``obs (B, N, O)`` -> actions ``(B, N)``."""
+        """One environment step for ``B`` envs: ``obs (B, N, O)`` -> actions ``(B, N)`` (on the run's device)."""
+        obs, avail = obs.to(self.device), avail.to(self.device)
         q, self.hidden = self.agent(self.build_inputs(obs, self.last_actions), self.hidden)
         eps = 0.0 if test_mode else self.epsilon(t_env)
         actions = epsilon_greedy(q, avail, eps, self.generator)

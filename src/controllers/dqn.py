@@ -11,6 +11,7 @@ import torch.nn as nn
 from ..envs.base import EnvInfo
 from ..modules.agents.mlp_q import mlp_q_floats
 from ..registry import agents, controllers
+from ..utils.device import device_of, draw
 from ..utils.schedules import LinearSchedule
 
 
@@ -61,6 +62,8 @@ class DQNController(nn.Module):
         self.agent = agents.get(cfg.agent)(self.input_dim, self.n_actions, None, hidden_dim=int(cfg.hidden_dim))
         self.epsilon = LinearSchedule(cfg.epsilon_start, cfg.epsilon_finish, cfg.epsilon_anneal_time)
         self.generator = torch.Generator().manual_seed(int(cfg.seed))
+        self.device = device_of(cfg)
+        self.to(self.device)  # built on the CPU first: the same initial weights on every device
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
         """``obs (..., O)`` -> ``Q (..., n_actions)``."""
@@ -74,12 +77,13 @@ class DQNController(nn.Module):
                        test_mode: bool) -> torch.Tensor:
         """``obs (B, 1, O)`` -> joint action indices ``(B, 1)``: a uniform random joint action with
         probability ε, else argmax_u Q(s, u) (every joint action is available in the single-agent view)."""
-        greedy = self.agent(obs).argmax(-1)
+        greedy = self.agent(obs.to(self.device)).argmax(-1)
         eps = 0.0 if test_mode else self.epsilon(t_env)
         if eps <= 0:
             return greedy
-        random = torch.randint(0, self.n_actions, greedy.shape, generator=self.generator)
-        return torch.where(torch.rand(greedy.shape, generator=self.generator) < eps, random, greedy)
+        random = draw(torch.randint, 0, self.n_actions, greedy.shape, generator=self.generator, device=self.device)
+        explore = draw(torch.rand, greedy.shape, generator=self.generator, device=self.device) < eps
+        return torch.where(explore, random, greedy)
 
     def exploration(self, t_env: int) -> dict[str, float]:
         return {"epsilon": self.epsilon(t_env)}

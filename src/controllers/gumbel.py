@@ -44,11 +44,12 @@ class GumbelController(DiscreteController):
 
     @torch.no_grad()
     def select_actions(self, obs: torch.Tensor, avail: torch.Tensor, t_env: int, test_mode: bool) -> torch.Tensor:
-        """One environment step for ``B`` envs: ``obs (B, N, O)`` -> actions ``(B, N)``."""
+        """One environment step for ``B`` envs: ``obs (B, N, O)`` -> actions ``(B, N)`` (on the run's device)."""
+        obs, avail = obs.to(self.device), avail.to(self.device)
         logits, self.hidden = self.agent(self.build_inputs(obs, self.last_actions), self.hidden)
         if self.mode == "gumbel" and not test_mode:  # a sample of softmax(logits), Gumbel-max
             logits = mask_unavailable(logits, avail)
-            actions = (logits + sample_gumbel(logits.shape, self.generator, logits.dtype)).argmax(-1)
+            actions = (logits + sample_gumbel(logits.shape, self.generator, logits.dtype, logits.device)).argmax(-1)
         else:
             actions = epsilon_greedy(logits, avail, self.epsilon_at(t_env, test_mode), self.generator)
         self.last_actions = actions

@@ -27,6 +27,7 @@ from ..envs.base import EnvInfo
 from ..errors import RunError
 from ..modules.grouping import AgentGroups
 from ..registry import critics, mixers
+from ..utils.device import device_of
 from .flat_params import FlatParameters
 from .targets import adam
 
@@ -79,6 +80,10 @@ class ActorCriticLearner:
         self.mac, self.cfg, self.info = mac, cfg, info
         self.target_mac = copy.deepcopy(mac)
         self.critic, self.mixer = self.build_critic(mac, info, cfg)
+        self.device = device_of(cfg)  # the mac is already there; built on the CPU, the same initial weights
+        for module in (self.critic, self.mixer):
+            if module is not None:
+                module.to(self.device)
         self.target_critic = copy.deepcopy(self.critic)
         self.target_mixer = copy.deepcopy(self.mixer)
         self.actor_weights = FlatParameters([mac])

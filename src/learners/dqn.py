@@ -126,7 +126,7 @@ class DQNLearner:
         ``return_scale_from: episodes`` sqrt(E[G²]) / σ_r, G the sampled returns-to-go; with
         ``targets`` sqrt(E[y²]) of the bootstrapped targets (see the module doc)."""
         if self.return_stats is None:
-            return torch.ones(())
+            return torch.ones((), device="cpu")
         if self.cfg.standardisation == "thesis":
             return self.return_stats.var.float().sqrt().clamp(min=1e-6)
         if self.cfg.return_scale_from == "targets":

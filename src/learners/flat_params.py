@@ -25,7 +25,7 @@ class FlatParameters:
     def __init__(self, modules: Iterable[nn.Module | None], grads: bool = True) -> None:
         self.leaves = [p for m in modules if m is not None for p in m.parameters()]
         with torch.no_grad():
-            data = torch.cat([p.reshape(-1) for p in self.leaves]) if self.leaves else torch.zeros(0)
+            data = torch.cat([p.reshape(-1) for p in self.leaves]) if self.leaves else torch.zeros(0, device="cpu")
         self.flat = nn.Parameter(data)
         if grads:
             self.flat.grad = torch.zeros_like(data)
@@ -61,13 +61,13 @@ class FlatParameters:
         """For every entry of ``flat``, which of ``copies`` stacked approximations it belongs to:
         each leaf's leading axis holds the copies one after another (copy-major, as the grouped
         layers lay them out). A leaf without such an axis is a one-line error."""
-        parts = []
+        parts = [torch.zeros(0, dtype=torch.long, device=self.flat.device)]
         for p in self.leaves:
             lead = p.shape[0] if p.dim() else 0
             if lead == 0 or lead % copies:
                 raise ValueError(f"a parameter of shape {tuple(p.shape)} has no leading axis of {copies} copies: "
                                  f"the gradient cannot be clipped per approximation")
-            rows = torch.arange(lead) // (lead // copies)
+            rows = torch.arange(lead, device=p.device) // (lead // copies)
             parts.append(rows.view(-1, *([1] * (p.dim() - 1))).expand_as(p).reshape(-1))
         return torch.cat(parts)
 
@@ -77,7 +77,7 @@ class FlatParameters:
         norm of the whole gradient before clipping."""
         g = self.flat.grad
         n = int(parts.max()) + 1
-        norms = torch.zeros(n, dtype=g.dtype).index_add_(0, parts, g * g).sqrt_()
+        norms = torch.zeros(n, dtype=g.dtype, device=g.device).index_add_(0, parts, g * g).sqrt_()
         g.mul_((max_norm / (norms + 1e-6)).clamp_(max=1.0)[parts])
         return norms.pow(2).sum().sqrt()
 

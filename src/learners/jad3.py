@@ -18,13 +18,14 @@ import torch.nn.functional as F
 from ..components.transition_buffer import TransitionBatch
 from ..envs.base import EnvInfo
 from ..registry import learners
+from ..utils.device import draw
 from ..utils.schedules import LinearSchedule, sigma_schedule
 from .actor_critic import ActorCriticLearner, saturated_fraction
 
 
 def target_policy_noise(actions: torch.Tensor, sigma: float, clip: float, generator: torch.Generator) -> torch.Tensor:
     """ξ ~ clip(N(0, σ), −c, c), one draw per action entry."""
-    return (torch.randn(actions.shape, generator=generator) * sigma).clamp(-clip, clip)
+    return (draw(torch.randn, actions.shape, generator=generator, device=actions.device) * sigma).clamp(-clip, clip)
 
 
 @learners.register("jad3")

@@ -21,7 +21,7 @@ from .actor_critic import ActorCriticLearner
 def own_action_joint(buffer_actions: torch.Tensor, policy_actions: torch.Tensor) -> torch.Tensor:
     """``(B, N, A)`` x2 -> ``(B, N, N·A)``: row a is the buffer's joint action with u_a = π_a(o_a)."""
     n = buffer_actions.shape[1]
-    eye = torch.eye(n, dtype=buffer_actions.dtype).unsqueeze(-1)  # (N, N, 1): row a selects agent a
+    eye = torch.eye(n, dtype=buffer_actions.dtype, device=buffer_actions.device).unsqueeze(-1)  # (N, N, 1): row a selects agent a
     joint = buffer_actions.unsqueeze(1) * (1 - eye) + policy_actions.unsqueeze(1) * eye  # (B, N, N, A)
     return joint.flatten(-2)
 

@@ -25,6 +25,7 @@ from ..components.episode_buffer import EpisodeBatch
 from ..components.gumbel import gumbel_softmax, mask_unavailable
 from ..envs.base import EnvInfo
 from ..registry import critics, learners
+from ..utils.device import device_of
 from .maddpg import own_action_joint
 from .targets import TargetUpdater, adam, grad_step, masked_mse, td_lambda_target
 
@@ -44,7 +45,7 @@ class MADDPGDiscreteLearner:
         self.mac, self.info, self.cfg = mac, info, cfg
         self.n_agents, self.n_actions = info.n_agents, info.n_actions
         self.critic = critics.get(cfg.critic)(info.state_shape, self.n_agents * self.n_actions,
-                                              hidden_dim=cfg.critic_hidden_dim)
+                                              hidden_dim=cfg.critic_hidden_dim).to(device_of(cfg))
         self.target_mac, self.target_critic = copy.deepcopy(mac), copy.deepcopy(self.critic)
         self.actor_params, self.critic_params = list(mac.parameters()), list(self.critic.parameters())
         self.actor_optimiser = adam(self.actor_params, cfg.lr, cfg.optimizer_epsilon)

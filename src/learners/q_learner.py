@@ -25,6 +25,7 @@ import torch
 from ..components.episode_buffer import EpisodeBatch
 from ..envs.base import EnvInfo
 from ..registry import learners, mixers
+from ..utils.device import device_of
 from ..utils.running_stats import RunningMeanStd
 from .targets import TargetUpdater, adam, grad_step, masked_mse, td_lambda_target, td_target
 
@@ -48,7 +49,7 @@ class QLearner:
 
     def __init__(self, mac: Any, info: EnvInfo, cfg: Any) -> None:
         self.mac, self.cfg = mac, cfg
-        self.mixer = _build_mixer(info, cfg) if cfg.mixer else None
+        self.mixer = _build_mixer(info, cfg).to(device_of(cfg)) if cfg.mixer else None  # the mac is already there
         self.mixer_hidden = bool(getattr(self.mixer, "takes_agent_hidden", False))
         self.td_lambda = float(cfg.get("td_lambda", 0.0) or 0.0)
         self.target_start = int(cfg.get("target_unroll_from", 0))  # 1: the thesis's QMIX code

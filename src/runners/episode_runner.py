@@ -64,7 +64,7 @@ class EpisodeRunner:
             t = self.t_env + rec.length if per_step else self.t_env  # what the ε schedule reads
             actions = self.mac.select_actions(torch.from_numpy(rec.obs[rec.length]).unsqueeze(0),
                                               torch.from_numpy(rec.avail[rec.length]).unsqueeze(0),
-                                              t, test_mode)[0].numpy()
+                                              t, test_mode)[0].cpu().numpy()
             reward, terminated, truncated, _ = env.step(actions)
             episode_return += reward
             done = terminated or truncated or rec.length + 1 >= self.info.episode_limit

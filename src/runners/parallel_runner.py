@@ -70,7 +70,7 @@ class ParallelRunner:
         while active.any():
             ids = np.flatnonzero(active)
             t = self.t_env if per_step else t_round
-            actions = self.mac.select_actions(torch.from_numpy(feats[ids]), None, t, test_mode).numpy()
+            actions = self.mac.select_actions(torch.from_numpy(feats[ids]), None, t, test_mode).cpu().numpy()
             if not np.isfinite(actions).all():
                 raise NonFiniteError(f"non-finite action from the actor at t_env {self.t_env}"
                                      f"{' (test episode)' if test_mode else ''}; run stopped")

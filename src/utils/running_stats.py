@@ -6,12 +6,12 @@ import torch
 
 class RunningMeanStd:
     def __init__(self, shape: tuple[int, ...] = (), epsilon: float = 1e-4) -> None:
-        self.mean = torch.zeros(shape, dtype=torch.float64)
-        self.var = torch.ones(shape, dtype=torch.float64)
+        self.mean = torch.zeros(shape, dtype=torch.float64, device="cpu")  # on the CPU whatever the run's device
+        self.var = torch.ones(shape, dtype=torch.float64, device="cpu")
         self.count = epsilon
 
     def update(self, x: torch.Tensor) -> None:
-        x = x.reshape(-1, *self.mean.shape).double()
+        x = x.detach().reshape(-1, *self.mean.shape).to(self.mean.device, torch.float64)
         n = x.shape[0]
         if n == 0:
             return
