@@ -8,6 +8,7 @@ import glob
 import json
 import os
 import shlex
+import shutil
 import signal
 import subprocess
 import sys
@@ -69,6 +70,22 @@ def test_bad_grids_and_overrides_name_the_problem(grid, updates, seeds, needle):
                                            ("2-00:00:00", 2880), ("1-12", 2160), ("0-00:00:30", 1)])
 def test_slurm_time_limits_in_minutes(text, minutes):
     assert parse_time(text) == minutes
+
+
+@pytest.mark.skipif(shutil.which("sbatch") is None, reason="needs Slurm's sbatch on PATH (tests/servers.py installs it)")
+def test_gpus_per_task_reaches_the_job_script(tmp_path):
+    import argparse
+    from decomarl.sweep.backends import add_backend_args, make_backend
+    ap = argparse.ArgumentParser()
+    add_backend_args(ap)
+    args = ap.parse_args(["--backend", "slurm", "--time", "10", "--gpus-per-task", "2"])
+    backend = make_backend(args, results=str(tmp_path))
+    script = backend.executor(1)._executor._make_submission_file_text("echo", "0")
+    assert "#SBATCH --gpus-per-node=2" in script.splitlines()
+    plain = make_backend(ap.parse_args(["--backend", "slurm", "--time", "10"]), results=str(tmp_path))
+    assert "--gpus" not in plain.executor(1)._executor._make_submission_file_text("echo", "0")
+    with pytest.raises(SweepError, match="--num-gpus-per-run 0.0: must be positive"):
+        make_backend(ap.parse_args(["--backend", "ray", "--address", "h:1", "--num-gpus-per-run", "0"]))
 
 
 def test_bad_input_is_one_line_before_any_run(tmp_path, capsys):

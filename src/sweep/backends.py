@@ -21,12 +21,14 @@ from .slurm import SlurmBackend
 
 # flag (attribute name) -> the backend it belongs to
 FLAGS = {"local": ("parallel",),
-         "slurm": ("partition", "time", "cpus_per_task", "array_parallelism", "folder", "signal_delay", "max_requeues"),
-         "ray": ("address", "num_cpus_per_run")}
+         "slurm": ("partition", "time", "cpus_per_task", "gpus_per_task", "array_parallelism", "folder", "signal_delay",
+                   "max_requeues"),
+         "ray": ("address", "num_cpus_per_run", "num_gpus_per_run")}
 
 
-TYPES = {"parallel": int, "partition": str, "time": str, "cpus_per_task": int, "array_parallelism": int,
-         "folder": str, "signal_delay": int, "max_requeues": int, "address": str, "num_cpus_per_run": float}
+TYPES = {"parallel": int, "partition": str, "time": str, "cpus_per_task": int, "gpus_per_task": int,
+         "array_parallelism": int, "folder": str, "signal_delay": int, "max_requeues": int, "address": str,
+         "num_cpus_per_run": float, "num_gpus_per_run": float}
 
 
 class Backend(Protocol):
@@ -47,6 +49,8 @@ def add_backend_args(ap: argparse.ArgumentParser) -> None:
     g.add_argument("--time", metavar="T",
                    help="time limit of each allocation, as sbatch --time (48:00:00, 90, 2-00:00:00)")
     g.add_argument("--cpus-per-task", type=int, metavar="C", help="CPUs per run (default 1)")
+    g.add_argument("--gpus-per-task", type=int, metavar="G",
+                   help="GPUs per run (default none; the runs need `with device=cuda` to use them)")
     g.add_argument("--array-parallelism", type=int, metavar="K", help="array tasks running at once (default: all)")
     g.add_argument("--folder", metavar="DIR", help="submitit's job files (default <local_results_path>/sweeps/slurm)")
     g.add_argument("--signal-delay", type=int, metavar="S",
@@ -56,6 +60,8 @@ def add_backend_args(ap: argparse.ArgumentParser) -> None:
     g = ap.add_argument_group("--backend ray (an existing Ray cluster)")
     g.add_argument("--address", metavar="HOST:PORT", help="the Ray cluster's head (GCS) address")
     g.add_argument("--num-cpus-per-run", type=float, metavar="C", help="CPUs each run holds (default 1)")
+    g.add_argument("--num-gpus-per-run", type=float, metavar="G",
+                   help="GPUs each run holds, a fraction to share one (default none; runs need `with device=cuda`)")
 
 
 def make_backend(args: argparse.Namespace, defaults: dict[str, Any] | None = None, results: str = "results",

@@ -33,6 +33,7 @@ def run_on_node(job: RunJob) -> RunResult:
 class RayBackend:
     address: str
     num_cpus_per_run: float = 1.0
+    num_gpus_per_run: float | None = None
 
     name = "ray"
 
@@ -49,7 +50,8 @@ class RayBackend:
         except Exception as e:  # noqa: BLE001 - ConnectionError, auth errors, ...: one line naming the address
             first = (str(e).strip().splitlines() or [type(e).__name__])[0]
             raise SweepError(f"--address {self.address}: cannot join the Ray cluster ({first})") from None
-        task = ray.remote(run_on_node).options(num_cpus=self.num_cpus_per_run, max_retries=0)
+        task = ray.remote(run_on_node).options(num_cpus=self.num_cpus_per_run, num_gpus=self.num_gpus_per_run or 0,
+                                               max_retries=0)
         pending: dict[Any, RunJob] = {}
         try:
             pending.update({task.remote(job): job for job in jobs})

@@ -67,6 +67,7 @@ class SlurmBackend:
     time: str = "48:00:00"
     partition: str | None = None
     cpus_per_task: int = 1
+    gpus_per_task: int | None = None
     array_parallelism: int | None = None
     signal_delay: int = 120
     max_requeues: int = 3
@@ -93,6 +94,8 @@ class SlurmBackend:
                                   "slurm_array_parallelism": self.array_parallelism or n_jobs}
         if self.partition:
             params["slurm_partition"] = self.partition
+        if self.gpus_per_task:  # one run per array task, so per node is per task
+            params["gpus_per_node"] = self.gpus_per_task
         ex.update_parameters(**params)
         return ex
 
