@@ -11,7 +11,7 @@ import torch.nn as nn
 from ..envs.base import EnvInfo
 from ..modules.agents.mlp_q import mlp_q_floats
 from ..registry import agents, controllers
-from ..utils.device import device_of, draw
+from ..utils.device import device_of, draw, resolve_device
 from ..utils.schedules import LinearSchedule
 
 
@@ -28,6 +28,15 @@ def machine_memory() -> int:
     return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
 
 
+def run_memory(cfg: Any) -> tuple[int, str]:
+    """(bytes, where) of the memory the run's networks live in: the GPU's with ``device`` on a
+    GPU, else this machine's."""
+    device = resolve_device(cfg.get("device") or "cpu")
+    if device.type == "cuda":
+        return torch.cuda.get_device_properties(device).total_memory, f"GPU {device}"
+    return machine_memory(), "this machine"
+
+
 def human_bytes(n: float) -> str:
     """``1536`` -> ``'1.5 KiB'``."""
     for unit in ("B", "KiB", "MiB", "GiB", "TiB", "PiB"):
@@ -39,12 +48,14 @@ def human_bytes(n: float) -> str:
 
 def check_joint_fits(n_joint: int, input_dim: int, cfg: Any, what: str = "", limit: int | None = None) -> None:
     """Raise a one-line ``ValueError`` when DQN's joint-action network would not fit in memory
-    (``limit`` bytes, this machine's memory by default); ``what`` says where ``n_joint`` comes from."""
+    (``limit`` bytes; by default the memory of the run's device, ``run_memory``); ``what`` says
+    where ``n_joint`` comes from."""
     hidden, batch, n_test = int(cfg["hidden_dim"]), int(cfg["batch_size"]), int(cfg["test_nepisode"])
-    need, have = joint_q_bytes(n_joint, input_dim, hidden, batch, n_test), limit or machine_memory()
+    have, where = (limit, "this machine") if limit else run_memory(cfg)
+    need = joint_q_bytes(n_joint, input_dim, hidden, batch, n_test)
     if need > have:
         raise ValueError(f"DQN: {what or ''}{n_joint:,} joint actions, the Q network (hidden_dim {hidden}, "
-                         f"batch_size {batch}) would need about {human_bytes(need)} of memory, this machine has "
+                         f"batch_size {batch}) would need about {human_bytes(need)} of memory, {where} has "
                          f"{human_bytes(have)}: use fewer agents or actions per agent")
 
 
