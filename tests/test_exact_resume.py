@@ -142,6 +142,7 @@ def test_resume_refuses_a_changed_setting_and_names_new_keys(tmp_path):
     from decomarl.resume_config import resumed_config
     saved = build_config("qmix", "pistonball", {"env_args.n_pistons": 4, "seed": 5})
     del saved["target_unroll_from"]  # as a run from before that key existed
+    saved["device"] = "cuda"  # trained on a GPU
     run = tmp_path / "run"
     run.mkdir()
     (run / "config.json").write_text(json.dumps(saved))
@@ -149,6 +150,8 @@ def test_resume_refuses_a_changed_setting_and_names_new_keys(tmp_path):
     assert (cfg["seed"], cfg["env_args"]["n_pistons"], cfg["t_max"], added) == (5, 4, 500, ["target_unroll_from"])
     cfg, added = resumed_config("qmix", "pistonball", str(run), {"resume": str(run), "target_unroll_from": 0})
     assert (cfg["target_unroll_from"], added) == (0, [])  # a key added since may be set to the old behaviour
+    cfg, _ = resumed_config("qmix", "pistonball", str(run), {"resume": str(run), "device": "cpu"})
+    assert cfg["device"] == "cpu"  # a GPU run continues on a CPU
     for bad in ({"seed": 6}, {"lr": 0.5}, {"env_args.n_pistons": 5}):
         with pytest.raises(ConfigError, match=f"{next(iter(bad))}=.* differs from the run's own") as e:
             resumed_config("qmix", "pistonball", str(run), {"resume": str(run), **bad})
