@@ -66,7 +66,7 @@ class Manifest:
         os.replace(tmp, self.path)
 
 
-def check_recipe(recipe: Recipe) -> None:
+def check_recipe(recipe: Recipe, here: bool = True) -> None:
     """Every step's configs as far as they are known before any run: a step taking an earlier
     step's run dir is checked without that key (and without ``evaluate``, which needs it)."""
     for step in recipe.steps:
@@ -74,7 +74,7 @@ def check_recipe(recipe: Recipe) -> None:
         if step.refs:
             dropped = {*step.refs, "evaluate"}
             runs = [replace(r, fixed=tuple(u for u in r.fixed if u.split("=", 1)[0] not in dropped)) for r in runs]
-        validate_runs(runs)
+        validate_runs(runs, here=here)
 
 
 def run_waves(recipe: Recipe, wanted: set[str], backend: Any, manifest: Manifest) -> tuple[list[RunResult], bool]:
@@ -96,7 +96,7 @@ def run_waves(recipe: Recipe, wanted: set[str], backend: Any, manifest: Manifest
                     ready.append((step, resolved))
         if not ready:
             continue
-        validate_runs([run for step, run in ready if step.refs])  # the others passed check_recipe
+        validate_runs([run for step, run in ready if step.refs], here=backend.name == "local")  # the others passed check_recipe
         step_of = {run.id: step.name for step, run in ready}
         done, interrupted = execute([run for _, run in ready], backend)
         for r in done:
@@ -183,7 +183,7 @@ def main(argv: list[str] | None = None) -> int:
         results_root = results_path(recipe.steps[0].runs()[0].updates)
         out = os.path.abspath(args.out or os.path.join(results_root, "experiments", recipe.name))
         backend = make_backend(args, recipe.backend, results_root, job_name=recipe.name)
-        check_recipe(recipe)
+        check_recipe(recipe, here=backend.name == "local")
         manifest = Manifest(out, keep=bool(args.only))
         results, interrupted = run_waves(recipe, {r.id for r in wanted}, backend, manifest)
     except SweepError as e:

@@ -65,7 +65,7 @@ def stem(name: str) -> str:
     return os.path.splitext(os.path.basename(name))[0]
 
 
-def prepare(argv: list[str]) -> tuple[str, str, dict[str, Any], list[str], dict[str, Any]]:
+def prepare(argv: list[str], here: bool = True) -> tuple[str, str, dict[str, Any], list[str], dict[str, Any]]:
     """Parse and validate everything; raises ConfigError / RegistryError / ValueError.
     -> (alg, env, config layers for Sacred, Sacred argv, the merged config)."""
     alg, env, rest, updates = split_argv(argv)
@@ -82,7 +82,7 @@ def prepare(argv: list[str]) -> tuple[str, str, dict[str, Any], list[str], dict[
             console_logger().warning("resume: keys added since this run started take today's defaults: "
                                      + ", ".join(f"{k}={v!r}" for k, v in flatten(cfg).items() if k in added))
     load_components(cfg.get("plugins") or [])
-    validate(cfg, alg_name=alg)
+    validate(cfg, alg_name=alg, here=here)
     return alg, env, load_layers(alg, env), rest, cfg
 
 

@@ -21,8 +21,10 @@ from .utils.device import resolve_device
 from .utils.transfer import declared, read_source, transfer_state
 
 
-def validate(cfg: Mapping[str, Any], alg_name: str = "") -> None:
-    """Raise a one-line error for anything that would fail later in the run."""
+def validate(cfg: Mapping[str, Any], alg_name: str = "", here: bool = True) -> None:
+    """Raise a one-line error for anything that would fail later in the run. ``here``: the run will
+    run on this machine (a sweep checking runs for a cluster passes False: whether the GPU that
+    ``device`` names exists is then checked where the run starts)."""
     for key, reg in (("env", envs), ("learner", learners), ("mac", controllers), ("runner", runners)):
         _known(key, cfg.get(key), reg)
     for key, reg in (("agent", agents), ("actor", agents), ("mixer", mixers)):
@@ -34,7 +36,7 @@ def validate(cfg: Mapping[str, Any], alg_name: str = "") -> None:
     if needs and needs != env_type:
         raise ConfigError(f"--config={alg_name}: learner '{cfg['learner']}' needs {needs} actions, but env "
                           f"'{cfg['env']}' with these env_args has {env_type} actions")
-    _related_keys(cfg)
+    _related_keys(cfg, here)
     if hasattr(learner_cls, "check_config"):  # a learner's own constraints (e.g. JAD3's joint update needs a mixer)
         try:
             learner_cls.check_config(cfg)
@@ -65,7 +67,7 @@ def validate(cfg: Mapping[str, Any], alg_name: str = "") -> None:
         check_transfer(frozen, info, str(cfg["transfer_from"]), int(cfg.get("load_step", 0)))
 
 
-def _related_keys(cfg: Mapping[str, Any]) -> None:
+def _related_keys(cfg: Mapping[str, Any], here: bool = True) -> None:
     if cfg["buffer_size"] < cfg["batch_size"]:
         raise ConfigError(f"buffer_size: {cfg['buffer_size']} is smaller than batch_size {cfg['batch_size']}: "
                           f"the learner could never sample a batch")
@@ -80,7 +82,7 @@ def _related_keys(cfg: Mapping[str, Any]) -> None:
                           "unset (it loads a checkpoint of this very config)")
     check_resume_alone(cfg)
     try:
-        resolve_device(cfg.get("device") or "cpu")
+        resolve_device(cfg.get("device") or "cpu", present=here)
     except ValueError as e:
         raise ConfigError(str(e)) from None
 

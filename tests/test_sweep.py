@@ -88,6 +88,15 @@ def test_gpus_per_task_reaches_the_job_script(tmp_path):
         make_backend(ap.parse_args(["--backend", "ray", "--address", "h:1", "--num-gpus-per-run", "0"]))
 
 
+@pytest.mark.skipif(__import__("torch").cuda.is_available(), reason="this machine has a CUDA GPU")
+def test_a_gpu_run_for_a_cluster_passes_the_check_on_a_machine_without_one():
+    from decomarl.sweep.backends import validate_runs
+    runs = expand("qmix", "pistonball", ["device=cuda"], [], [1])
+    validate_runs(runs, here=False)  # the GPU is looked for where the run starts
+    with pytest.raises(SweepError, match="device: 'cuda' asked for, but this torch"):
+        validate_runs(runs, here=True)
+
+
 def test_bad_input_is_one_line_before_any_run(tmp_path, capsys):
     res = tmp_path / "res"
     argv = ["--config=qmix", "--env-config=pistonball", "--seeds", "1", "--grid", "lr=0.001,fast",

@@ -104,8 +104,9 @@ def check_option(key: str, value: Any) -> None:
         raise SweepError(f"{flag} {value}: must be positive")
 
 
-def validate_runs(runs: list[RunSpec]) -> None:
-    """Check every distinct config as ``src/main.py`` would before its run starts (one line per error)."""
+def validate_runs(runs: list[RunSpec], here: bool = True) -> None:
+    """Check every distinct config as ``src/main.py`` would before its run starts (one line per error);
+    ``here`` False (runs for a cluster): the GPU a run's ``device`` names is looked for where it runs."""
     from ..config_loader import ConfigError
     from ..main import prepare
     from ..registry import RegistryError
@@ -117,7 +118,7 @@ def validate_runs(runs: list[RunSpec]) -> None:
             continue
         seen.add(key)
         try:
-            prepare(run.argv())
+            prepare(run.argv(), here=here)
         except (ConfigError, RegistryError, ValueError, FileNotFoundError) as e:
             raise SweepError(f"{run.describe()}: {e}") from None
 

@@ -47,7 +47,7 @@ def main(argv: list[str] | None = None) -> int:
         runs = expand(args.config, args.env_config, updates, parse_grid(args.grid), args.seeds)
         runs = select(runs, args.only)
         backend = make_backend(args, results=results_path(updates), job_name=f"{args.env_config}_{args.config}")
-        validate_runs(runs)
+        validate_runs(runs, here=backend.name == "local")
         results, interrupted = execute(runs, backend)
     except SweepError as e:
         print(f"decomarl.sweep: error: {e}", file=sys.stderr)

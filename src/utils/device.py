@@ -15,9 +15,9 @@ import torch
 CHOICES = "cpu, cuda, cuda:<index> or auto"
 
 
-def resolve_device(name: Any) -> torch.device:
-    """``cpu``, ``cuda`` / ``cuda:<n>`` (an error if this torch sees no such GPU) or ``auto``
-    (the first CUDA GPU if there is one, else the CPU)."""
+def resolve_device(name: Any, present: bool = True) -> torch.device:
+    """``cpu``, ``cuda`` / ``cuda:<n>`` (an error if this torch sees no such GPU, unless not
+    ``present``: only the form is checked) or ``auto`` (the first CUDA GPU if there is one, else the CPU)."""
     text = str(name).strip().lower()
     if text == "auto":
         return torch.device("cuda" if torch.cuda.is_available() else "cpu")
@@ -26,6 +26,8 @@ def resolve_device(name: Any) -> torch.device:
     match = re.fullmatch(r"cuda(?::(\d+))?", text)
     if match is None:
         raise ValueError(f"device: must be {CHOICES}, got {name!r}")
+    if not present:
+        return torch.device("cuda", int(match.group(1) or 0))
     if not torch.cuda.is_available():
         raise ValueError(f"device: {name!r} asked for, but this torch ({torch.__version__}) sees no CUDA GPU; "
                          f"use device=cpu or device=auto")
