@@ -16,7 +16,7 @@ import sys
 import pytest
 import torch
 
-from conftest import RecordingLogger, make_cfg
+from conftest import ROOT, RecordingLogger, make_cfg
 
 SMALL = {"t_max": 240, "test_nepisode": 2, "test_interval": 120, "log_interval": 120, "save_model": False,
          "use_tensorboard": False, "use_tqdm": False, "env_args.n_pistons": 3, "buffer_size": 64,
@@ -72,7 +72,7 @@ def test_a_device_that_is_not_there_is_a_one_line_error(bad, says, tmp_path):
         pytest.skip("this machine has a CUDA GPU")
     proc = subprocess.run([sys.executable, "src/main.py", "--config=qmix", "--env-config=pistonball", "with",
                            f"device={bad}", "t_max=100", f"local_results_path={tmp_path}"],
-                          capture_output=True, text=True, cwd=_repo_root())
+                          capture_output=True, text=True, cwd=str(ROOT))
     assert proc.returncode != 0
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and "device:" in lines[0] and says in lines[0], proc.stderr
@@ -121,8 +121,3 @@ def test_an_update_on_the_gpu_matches_the_cpu(name):
         torch.testing.assert_close(v.cpu(), cpu_w[k], rtol=1e-3, atol=1e-5)
     for exp in exps.values():
         exp.close()
-
-
-def _repo_root() -> str:
-    import os
-    return os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
