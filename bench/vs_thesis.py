@@ -604,10 +604,10 @@ def cmd_train(args: argparse.Namespace) -> int:
         with open(os.path.join(dirs[s], "stdout.log"), "w") as so, open(os.path.join(dirs[s], "stderr.log"), "w") as se:
             return subprocess.Popen(cmd, stdout=so, stderr=se, env=env, cwd=dirs[s]), time.perf_counter()
 
-    todo, running, rcs = list(args.seeds), {}, {}
-    while todo or running:
-        while todo and len(running) < args.jobs:
-            s = todo.pop(0)
+    pending, running, rcs = list(args.seeds), {}, {}
+    while pending or running:
+        while pending and len(running) < args.jobs:
+            s = pending.pop(0)
             running[s] = start(s)
         time.sleep(1.0)
         for s, (p, t0) in list(running.items()):
