@@ -1,7 +1,8 @@
 """Summarise Sacred runs: ``python -m decomarl.summarise results/sacred/pistonball/qmix [...]``.
 
 Prints one row per run (seed, final test return, mean of the last 5 tests, best, the first test
-step reaching ``--threshold``, wall-clock) and the mean over runs. ``--group-by actor_update``
+step reaching ``--threshold``, wall-clock), then the mean over runs (its threshold column: how many
+runs reached it) and the standard deviation over runs (ddof 0, numpy's default). ``--group-by actor_update``
 adds a column per config key and a mean per distinct value (e.g. JAD3 individual vs joint,
 which share one run folder); a key that older runs predate shows as ``(unset)`` there.
 ``--last actor_saturated critic_loss`` adds the last logged value of those metrics.
@@ -102,16 +103,18 @@ def config_value(config: dict, key: str) -> Any:
     return value
 
 
-def group_means(rows: list[dict[str, Any]]) -> dict[tuple, dict[str, float]]:
-    """Mean final / last5 / best / wall-clock per distinct ``group`` value, in first-seen order."""
+def group_means(rows: list[dict[str, Any]], stat: Any = np.mean) -> dict[tuple, dict[str, Any]]:
+    """``stat`` (mean; ``np.std`` for the spread, ddof 0) of final / last5 / best / wall-clock per
+    distinct ``group`` value, in first-seen order, with how many runs reached the threshold."""
     groups: dict[tuple, list[dict[str, Any]]] = {}
     for r in rows:
         groups.setdefault(r["group"], []).append(r)
     out = {}
     for g, rs in groups.items():
         walls = [r["wall_s"] for r in rs if r["wall_s"] is not None]
-        out[g] = {"n": len(rs), **{k: float(np.mean([r[k] for r in rs])) for k in ("final", "last5", "best")},
-                  "wall_s": float(np.mean(walls)) if walls else None}
+        out[g] = {"n": len(rs), **{k: float(stat([r[k] for r in rs])) for k in ("final", "last5", "best")},
+                  "wall_s": float(stat(walls)) if walls else None,
+                  "reached": sum(r["first_reach"] is not None for r in rs)}
     return out
 
 
@@ -145,8 +148,13 @@ def main(argv: list[str] | None = None) -> None:
               str(r["first_reach"] or "-"), str(r["t_env"]), _wall(r["wall_s"]),
               *("-" if v is None else f"{v:.3g}" for v in r["last"])] for r in rows]
     counted = rows if args.include_partial else [r for r in rows if r["status"] == "COMPLETED"]
-    table += [[f"mean of {m['n']}", *g, "", "", f"{m['final']:.2f}", f"{m['last5']:.2f}", f"{m['best']:.2f}", "", "",
-               _wall(m["wall_s"]), *[""] * len(args.last)] for g, m in group_means(counted).items()]
+    spread = group_means(counted, np.std)
+    for g, m in group_means(counted).items():
+        sd = spread[g]
+        table += [[f"mean of {m['n']}", *g, "", "", f"{m['final']:.2f}", f"{m['last5']:.2f}", f"{m['best']:.2f}",
+                   f"{m['reached']}/{m['n']}", "", _wall(m["wall_s"]), *[""] * len(args.last)],
+                  [f"std of {m['n']}", *g, "", "", f"{sd['final']:.2f}", f"{sd['last5']:.2f}", f"{sd['best']:.2f}",
+                   "", "", _wall(sd["wall_s"]), *[""] * len(args.last)]]
     print(format_table(header, table, args.markdown))
     left_out = len(rows) - len(counted)
     if left_out:

@@ -44,7 +44,9 @@ def test_group_by_splits_runs_of_one_folder(tmp_path, capsys):
     summarise.main([str(tmp_path), "--group-by", "actor_update", "--markdown"])
     md = capsys.readouterr().out.splitlines()
     assert md[0] == "| run | actor_update | seed | status | final | last5 | best | first>=90 | t_env | wall_s |"
-    assert "| mean of 2 | individual |  |  | 80.00 | 50.00 | 80.00 |  |  | 120 |" in md
+    assert "| mean of 2 | individual |  |  | 80.00 | 50.00 | 80.00 | 1/2 |  | 120 |" in md
+    # ddof 0: finals 90 and 70, last5 50 and 50, walls 60 and 180
+    assert "| std of 2 | individual |  |  | 10.00 | 0.00 | 10.00 |  |  | 60 |" in md
 
 
 def test_group_by_unknown_key_names_it(tmp_path):
