@@ -103,18 +103,19 @@ def config_value(config: dict, key: str) -> Any:
     return value
 
 
-def group_means(rows: list[dict[str, Any]], stat: Any = np.mean) -> dict[tuple, dict[str, Any]]:
-    """``stat`` (mean; ``np.std`` for the spread, ddof 0) of final / last5 / best / wall-clock per
-    distinct ``group`` value, in first-seen order, with how many runs reached the threshold."""
+def group_stats(rows: list[dict[str, Any]]) -> dict[tuple, dict[str, Any]]:
+    """Per distinct ``group`` value, in first-seen order: the run count ``n``, how many ``reached``
+    the threshold, and the ``mean`` and ``std`` (ddof 0) of final / last5 / best / wall-clock."""
     groups: dict[tuple, list[dict[str, Any]]] = {}
     for r in rows:
         groups.setdefault(r["group"], []).append(r)
     out = {}
     for g, rs in groups.items():
         walls = [r["wall_s"] for r in rs if r["wall_s"] is not None]
-        out[g] = {"n": len(rs), **{k: float(stat([r[k] for r in rs])) for k in ("final", "last5", "best")},
-                  "wall_s": float(stat(walls)) if walls else None,
-                  "reached": sum(r["first_reach"] is not None for r in rs)}
+        out[g] = {"n": len(rs), "reached": sum(r["first_reach"] is not None for r in rs),
+                  **{name: {**{k: float(stat([r[k] for r in rs])) for k in ("final", "last5", "best")},
+                            "wall_s": float(stat(walls)) if walls else None}
+                     for name, stat in (("mean", np.mean), ("std", np.std))}}
     return out
 
 
@@ -148,13 +149,11 @@ def main(argv: list[str] | None = None) -> None:
               str(r["first_reach"] or "-"), str(r["t_env"]), _wall(r["wall_s"]),
               *("-" if v is None else f"{v:.3g}" for v in r["last"])] for r in rows]
     counted = rows if args.include_partial else [r for r in rows if r["status"] == "COMPLETED"]
-    spread = group_means(counted, np.std)
-    for g, m in group_means(counted).items():
-        sd = spread[g]
-        table += [[f"mean of {m['n']}", *g, "", "", f"{m['final']:.2f}", f"{m['last5']:.2f}", f"{m['best']:.2f}",
-                   f"{m['reached']}/{m['n']}", "", _wall(m["wall_s"]), *[""] * len(args.last)],
-                  [f"std of {m['n']}", *g, "", "", f"{sd['final']:.2f}", f"{sd['last5']:.2f}", f"{sd['best']:.2f}",
-                   "", "", _wall(sd["wall_s"]), *[""] * len(args.last)]]
+    for g, st in group_stats(counted).items():
+        for name, m in (("mean", st["mean"]), ("std", st["std"])):
+            table.append([f"{name} of {st['n']}", *g, "", "", f"{m['final']:.2f}", f"{m['last5']:.2f}", f"{m['best']:.2f}",
+                          f"{st['reached']}/{st['n']}" if name == "mean" else "", "", _wall(m["wall_s"]),
+                          *[""] * len(args.last)])
     print(format_table(header, table, args.markdown))
     left_out = len(rows) - len(counted)
     if left_out:
