@@ -4,9 +4,9 @@ The baseline is a uniform-random policy in the action Box, run on the same test 
 (``test_seed`` .. ``test_seed + test_nepisode - 1``) as the learned policy's final test; it is
 measured ``RANDOM_REPEATS`` times with different random streams and the *best* repeat is used.
 
-Measured on this machine (2 loaded cores, CPU, torch 1 thread); every run is deterministic for
-its seed, so the fixed seeds below pass reliably, but these tiny budgets are not robust across
-seeds (numbers below), so the tests pin the seed rather than claim more:
+Measured on 2-core machines (loaded, CPU, torch 1 thread); every run is deterministic for its seed
+on one CPU model, but these tiny budgets are not robust across seeds or CPU models (numbers below),
+so the tests pin the seeds rather than claim more:
 
 * Continuous Pistonball, 5 pistons, 10 test episodes (seeds 1000000..1000009):
   random policy 30.7 / 29.8 / 54.1 (three random streams; 5-episode means ranged -27..56);
