@@ -10,9 +10,11 @@ run.json); SIGTERM / SIGINT end it with a checkpoint, status INTERRUPTED and exi
 from __future__ import annotations
 
 import copy
+import logging
 import os
 import signal
 import sys
+import threading
 from typing import Any, Callable
 
 import warnings
@@ -31,8 +33,9 @@ from decomarl.errors import RunError, RunInterrupted
 from decomarl.registry import RegistryError, load_components
 from decomarl.resume_config import resumed_config
 from decomarl.validate import check_resume_alone, check_resume_dir, validate
-from decomarl.run import run_experiment
-from decomarl.utils.logging import Logger, console_logger
+from decomarl.run import Experiment as Training, run_experiment
+from decomarl.seed_runs import SeedHub
+from decomarl.utils.logging import Logger, close_logger, console_logger, replica_logger
 from decomarl.utils.observers import build_observers, run_root
 from decomarl.utils.sacred_files import flush_run
 
@@ -103,7 +106,13 @@ def with_new_keys(layers: dict[str, Any], cfg: dict[str, Any]) -> dict[str, Any]
     return out
 
 
-def make_experiment(alg: str, env: str, layers: dict[str, Any]) -> Experiment:
+Body = Callable[[FrozenConfig, Logger, "str | None"], dict]
+
+
+def make_experiment(alg: str, env: str, layers: dict[str, Any], body: Body = run_experiment,
+                    console: Callable[["str | None"], logging.Logger] | None = None) -> Experiment:
+    """The Sacred experiment of one run: its main function trains with ``body(cfg, logger, run
+    dir)``; ``console(run dir)``: the run's console logger (default: the process's)."""
     ex = Experiment("decomarl", save_git_info=False)
     ex.captured_out_filter = apply_backspaces_and_linefeeds
     ex.add_config(layers)
@@ -114,34 +123,41 @@ def make_experiment(alg: str, env: str, layers: dict[str, Any]) -> Experiment:
         cfg = FrozenConfig(_config)
         run_dir = _run.observers[0].dir if _run.observers else None
         tb_dir = os.path.join(run_dir, "tb") if (run_dir and cfg.use_tensorboard) else None
-        logger = Logger(console_logger(), _run, tb_dir, flush=lambda: flush_run(_run))
+        logger = Logger(console(run_dir) if console else console_logger(), _run, tb_dir, flush=lambda: flush_run(_run))
         logger.console.info(f"run directory: {run_dir}" + (" (resumed)" if cfg.resume else ""))
         if run_dir and os.environ.get(RUN_DIR_FILE):
             with open(os.environ[RUN_DIR_FILE], "w") as f:
                 f.write(os.path.abspath(run_dir))
         logger.console.info("config layers: " + " <- ".join(os.path.relpath(p) for p in layer_paths(alg, env)))
         try:
-            return run_experiment(cfg, logger, run_dir)
+            return body(cfg, logger, run_dir)
         except RunError as e:
             logger.console.error(str(e))  # into cout.txt too
             raise
         finally:
             flush_run(_run)
+            if console:
+                close_logger(logger.console)
 
     return ex
 
 
-def run_sacred(ex: Experiment, argv: list[str], normalise: Callable[[dict], dict] = dict) -> int:
+def run_sacred(ex: Experiment, argv: list[str], normalise: Callable[[dict], dict] = dict,
+               capture: str | None = None) -> int:
     """Sacred's ``run_commandline`` with one-line errors: a ``RunError`` prints its message (the
     traceback is in run.json), an interrupt its signal; anything else is a bug and shows its traceback.
-    ``normalise``: applied to the parsed ``with`` updates (``[a,b]`` lists, as the config check read them)."""
+    ``normalise``: applied to the parsed ``with`` updates (``[a,b]`` lists, as the config check read them);
+    ``capture``: Sacred's capture mode for this run (default: ``SETTINGS.CAPTURE_MODE``)."""
     argv = ensure_wellformed_argv(argv)
     short_usage, _, internal_usage = ex.get_usage()
     args = docopt(internal_usage, [str(a) for a in argv[1:]], default_help=False)
     config_updates, named_configs = get_config_updates(args["UPDATE"])
     config_updates = normalise(config_updates)
+    if capture:
+        args["--capture"] = capture
     try:
-        signal.signal(signal.SIGTERM, _stopped_early)  # run.py installs its checkpointing handler once training starts
+        if threading.current_thread() is threading.main_thread():  # run.py installs its own once training starts
+            signal.signal(signal.SIGTERM, _stopped_early)
         run = ex.run(args.get("COMMAND") or ex.default_command, config_updates, named_configs, info={},
                      meta_info={}, options=args)
     except RunError as e:
@@ -165,6 +181,40 @@ def _stopped_early(signum: int, frame: object) -> None:  # noqa: ARG001 - signal
     raise RunInterrupted(f"stopped by {signal.Signals(signum).name} before training started; no checkpoint", signum)
 
 
+def run_seeds(alg: str, env: str, layers: dict[str, Any], cfg: dict[str, Any], argv: list[str]) -> int:
+    """``seeds: [s1, s2, ...]``: one Sacred run per seed (config ``seed: s``, ``seeds: null``, no
+    progress bar), started in seed order, each in a thread, trained together by ``SeedHub``.
+    Exit code: 0 when every run completed, else the first other code in seed order."""
+    seeds = [int(s) for s in cfg["seeds"]]
+    root = run_root(cfg, stem(env), stem(alg))
+    hub, threads, codes = SeedHub(seeds), [], {}
+    own = {"seeds": None, "use_tqdm": False}
+    try:
+        observers = {s: build_observers({**cfg, **own, "seed": s}, root) for s in seeds}
+    except (ConfigError, ValueError) as e:
+        print(f"decomarl: error: {e}", file=sys.stderr)
+        return 2
+    for s in seeds:
+        ex = make_experiment(alg, env, with_new_keys(layers, {**cfg, **own}), body=hub.join,
+                             console=lambda run_dir, s=s: replica_logger(
+                                 f"[seed {s}]", os.path.join(run_dir, "cout.txt") if run_dir else None))
+        ex.observers.extend(observers[s])
+        updates = lambda u, s=s: {**command_line_values(alg, env, u), **own, "seed": s}  # noqa: E731
+        t = threading.Thread(target=lambda ex=ex, s=s, updates=updates: codes.__setitem__(
+            s, run_sacred(ex, argv, normalise=updates, capture="no")), name=f"seed {s}")
+        t.start()
+        threads.append(t)
+        hub.wait_for(s, t)  # run ids follow the seed order
+    try:
+        hub.serve(Training)
+    except KeyboardInterrupt:
+        pass  # every run ends with it (second SIGINT); their threads print it
+    finally:
+        for t in threads:
+            t.join()
+    return next((codes[s] for s in seeds if codes.get(s, 1) != 0), 0)
+
+
 def main(argv: list[str]) -> int:
     try:
         alg, env, layers, rest, cfg = prepare(argv[1:])
@@ -174,6 +224,8 @@ def main(argv: list[str]) -> int:
     except (ConfigError, RegistryError, ValueError, FileNotFoundError) as e:
         print(f"decomarl: error: {e}", file=sys.stderr)
         return 2
+    if cfg.get("seeds"):
+        return run_seeds(alg, env, layers, cfg, [argv[0], *rest])
     ex = make_experiment(alg, env, cfg if cfg.get("resume") else with_new_keys(layers, cfg))
     ex.observers.extend(observers)
     return run_sacred(ex, [argv[0], *rest], normalise=lambda u: command_line_values(alg, env, u))

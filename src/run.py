@@ -169,6 +169,21 @@ class Experiment:
 
     # --- training ----------------------------------------------------------------------------
     def train(self) -> dict[str, float]:
+        stats = self.start()
+        if self.cfg.evaluate:
+            return stats
+        handlers = {}
+        if threading.current_thread() is threading.main_thread():
+            handlers = {s: signal.signal(s, self._on_signal) for s in (signal.SIGTERM, signal.SIGINT)}
+        try:
+            return self._train()
+        finally:
+            for s, h in handlers.items():
+                signal.signal(s, h)
+
+    def start(self) -> dict[str, float]:
+        """Resume, load a checkpoint or transfer weights, as the config says; with ``evaluate``
+        also run the test and return its stats (else ``{}``)."""
         cfg = self.cfg
         if cfg.resume:  # continue this run's own record from its latest checkpoint
             self.load(cfg.resume, 0, resume=True)
@@ -180,48 +195,88 @@ class Experiment:
             self.load(cfg.checkpoint_path, int(cfg.load_step), resume=not cfg.evaluate)
         elif cfg.transfer_from:  # agent weights of a run with any agent count; the rest stays fresh
             self.console.info(transfer_weights(self.learner, cfg, self.info, warn=self.console.warning))
-        if cfg.evaluate:
-            stats = self.test()
-            self.logger.print_recent(self.runner.t_env)
-            return stats
-        handlers = {}
-        if threading.current_thread() is threading.main_thread():
-            handlers = {s: signal.signal(s, self._on_signal) for s in (signal.SIGTERM, signal.SIGINT)}
-        try:
-            return self._train()
-        finally:
-            for s, h in handlers.items():
-                signal.signal(s, h)
+        if not cfg.evaluate:
+            return {}
+        stats = self.test()
+        self.logger.print_recent(self.runner.t_env)
+        return stats
 
     def _train(self) -> dict[str, float]:
+        self.begin()
+        while self.advance():
+            self.record_update(self.learner.train(self.next_batch(), self.runner.t_env))
+        return self.end()
+
+    def begin(self) -> None:
+        """Start the clock, test the initial policy (a fresh run) and open the progress bar."""
         cfg, runner, loop = self.cfg, self.runner, self.loop
-        t_start, t0_env, t0_upd = time.time(), runner.t_env, self.n_updates
-        self.window_start = t_start
+        self.t_start, self.t0_env, self.t0_upd = time.time(), runner.t_env, self.n_updates
+        self.window_start = self.t_start
         if not (cfg.checkpoint_path or cfg.resume):
             loop.last_test = loop.last_log = loop.last_save = loop.window_env = runner.t_env
             self.test()
-        bar = tqdm(total=int(cfg.t_max), initial=runner.t_env, disable=not cfg.use_tqdm, file=sys.stderr,
-                   mininterval=5.0, unit="step", dynamic_ncols=False, ncols=80)
-        if loop.pending_updates:  # resumed in the middle of a round's updates
-            self.finish_round()
-        while runner.t_env < cfg.t_max:
+        self.bar = tqdm(total=int(cfg.t_max), initial=runner.t_env, disable=not cfg.use_tqdm, file=sys.stderr,
+                        mininterval=5.0, unit="step", dynamic_ncols=False, ncols=80)
+        self.in_round = loop.pending_updates > 0  # resumed in the middle of a round's updates
+
+    def advance(self) -> bool:
+        """Run the loop up to the next update (True) or to ``t_max`` (False): collect a round, do
+        its updates (one per call), then test / log / checkpoint when due, collect the next."""
+        while True:
+            if self.in_round and self.update_due():
+                return True
+            if self.in_round:
+                self.in_round = False
+                self.after_round()
+            if self.runner.t_env >= self.cfg.t_max:
+                return False
             self.stop_if_signalled()
-            t_before = runner.t_env
-            data, rets = runner.run(test_mode=False)
-            loop.returns += rets
-            self.buffer.insert(data)
-            loop.new_data += runner.t_env - t_before
-            loop.pending_updates = self.updates_earned(data.n_samples, ended=bool(rets),
-                                                       n_terminated=int(np.sum(data.terminated)))
-            self.finish_round()
-            bar.update(min(runner.t_env, int(cfg.t_max)) - bar.n)
-        bar.close()
+            self.collect_round()
+            self.in_round = True
+
+    def collect_round(self) -> None:
+        """One round of the runner into the buffer; the updates it earns become pending."""
+        runner, loop = self.runner, self.loop
+        t_before = runner.t_env
+        data, rets = runner.run(test_mode=False)
+        loop.returns += rets
+        self.buffer.insert(data)
+        loop.new_data += runner.t_env - t_before
+        loop.pending_updates = self.updates_earned(data.n_samples, ended=bool(rets),
+                                                   n_terminated=int(np.sum(data.terminated)))
+
+    def update_due(self) -> bool:
+        """Whether the round still owes an update the buffer can serve (a signal stops here)."""
+        loop = self.loop
+        if loop.pending_updates <= 0:
+            return False
+        self.stop_if_signalled()
+        if not self.buffer.can_sample(int(self.cfg.batch_size)):
+            loop.pending_updates = 0
+            return False
+        return True
+
+    def next_batch(self) -> Any:
+        return self.buffer.sample(int(self.cfg.batch_size))
+
+    def record_update(self, stats: dict[str, float]) -> None:
+        """Count an update done and keep its stats; a non-finite one stops the run."""
+        loop = self.loop
+        loop.n_updates += 1
+        loop.pending_updates -= 1
+        check_finite(stats, self.runner.t_env, loop.n_updates, self.last_checkpoint)
+        loop.update_stats.append(stats)
+
+    def end(self) -> dict[str, float]:
+        """The final test and checkpoint; the run's result."""
+        self.bar.close()
         final = self.test()
-        if cfg.save_model:
+        if self.cfg.save_model:
             self.save()
-        wall = time.time() - t_start
+        wall = time.time() - self.t_start
+        runner, loop = self.runner, self.loop
         self.logger.print_recent(runner.t_env)
-        self.console.info(f"finished: {runner.t_env - t0_env} env steps, {self.n_updates - t0_upd} updates "
+        self.console.info(f"finished: {runner.t_env - self.t0_env} env steps, {self.n_updates - self.t0_upd} updates "
                           f"in {wall:.1f} s; best test return {loop.best_test:.2f}")
         return {**final, "best_test_return_mean": loop.best_test, "wall_clock_s": wall, "t_env": runner.t_env}
 
@@ -238,19 +293,9 @@ class Experiment:
             n, loop.owed_updates = (loop.owed_updates, 0) if ended else (0, loop.owed_updates)
         return 0 if self.runner.t_env < cfg.learning_starts else n
 
-    def finish_round(self) -> None:
-        """The round's updates, then a test, a log line and a checkpoint when each is due."""
+    def after_round(self) -> None:
+        """After a round's updates: a test, a log line and a checkpoint when each is due."""
         cfg, loop, t = self.cfg, self.loop, self.runner.t_env
-        while loop.pending_updates > 0:
-            self.stop_if_signalled()
-            if not self.buffer.can_sample(int(cfg.batch_size)):
-                loop.pending_updates = 0
-                break
-            stats = self.learner.train(self.buffer.sample(int(cfg.batch_size)), t)
-            loop.n_updates += 1
-            loop.pending_updates -= 1
-            check_finite(stats, t, loop.n_updates, self.last_checkpoint)
-            loop.update_stats.append(stats)
         if t - loop.last_test >= cfg.test_interval:
             loop.last_test = t
             self.test()
@@ -260,6 +305,7 @@ class Experiment:
         if cfg.save_model and t - loop.last_save >= cfg.save_model_interval:
             loop.last_save = t
             self.save()
+        self.bar.update(min(t, int(cfg.t_max)) - self.bar.n)
 
     def log_window(self) -> None:
         """Log the stats of one log interval: returns, exploration, learner stats and rates."""

@@ -81,6 +81,7 @@ def _related_keys(cfg: Mapping[str, Any], here: bool = True) -> None:
         raise ConfigError("transfer_from: starts a run from another run's agent weights; leave checkpoint_path "
                           "unset (it loads a checkpoint of this very config)")
     check_resume_alone(cfg)
+    check_seeds(cfg)
     try:
         resolve_device(cfg.get("device") or "cpu", present=here)
     except ValueError as e:
@@ -93,6 +94,26 @@ def check_resume_alone(cfg: Mapping[str, Any]) -> None:
         for other in ("checkpoint_path", "evaluate", "transfer_from"):
             if cfg.get(other):
                 raise ConfigError(f"resume: continues a run from its own latest checkpoint; leave {other} unset")
+
+
+def check_seeds(cfg: Mapping[str, Any]) -> None:
+    """``seeds``: distinct seeds (Sacred's range), not together with ``seed`` or the keys that
+    continue or load one run."""
+    seeds = cfg.get("seeds")
+    if seeds is None:
+        return
+    if not isinstance(seeds, (list, tuple)) or not seeds:
+        raise ConfigError(f"seeds: expected a non-empty list of seeds, e.g. seeds=[1,2,3], got {seeds!r}")
+    for s in seeds:
+        if isinstance(s, bool) or not isinstance(s, int) or not 0 <= s < 2 ** 32:
+            raise ConfigError(f"seeds: {s!r} is not a seed (an int in [0, 4294967295])")
+    if len(set(seeds)) != len(seeds):
+        raise ConfigError(f"seeds: {sorted(s for s in seeds if seeds.count(s) > 1)[0]} is listed twice")
+    if "seed" in cfg:
+        raise ConfigError("seeds: give either seed or seeds, not both")
+    for other in ("resume", "checkpoint_path", "evaluate"):
+        if cfg.get(other):
+            raise ConfigError(f"seeds: trains fresh runs; {other} continues or loads one run (leave it unset)")
 
 
 def check_resume_dir(path: str) -> None:

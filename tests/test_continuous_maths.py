@@ -315,7 +315,7 @@ def test_actor_step_changes_no_critic_or_mixer_weight(actor_update):
     grads = [p.grad.clone() for p in learner.critic_params]
     actor_before = snapshot(mac)
 
-    learner.actor_step(learner.actor_loss(*learner.actor_objective(batch)))
+    type(learner).actor_steps([learner], learner.actor_loss(*learner.actor_objective(batch)).unsqueeze(0))
 
     for m, b in zip(nets, before):
         assert same(m, b)

@@ -34,6 +34,7 @@ checkpoint_path: ""      # str | a run dir (or its models/ dir, or a checkpoint.
 load_step: 0             # int [0, inf) | 0: latest; else the saved step closest to this
 evaluate: false          # bool | with checkpoint_path or transfer_from: only run the test episodes
 resume: ""               # str | a run dir to continue in place: its latest checkpoint, the same run record (metrics and cout.txt go on)
+seeds: null              # list? | several seeds in one process, e.g. [1,2,3,4,5]: one ordinary run (and run dir) per seed, each as `seed=<s>` alone would train it; null: the one run of `seed`
 transfer_from: ""        # str | a run dir (or its models/ dir, or a checkpoint.pt; load_step picks the step) whose agent weights (agent network; actors and per-agent critics) start this run with a fresh mixer and optimisers at t_env 0; the agent count may differ
 transfer_targets: online # {online, source} | with transfer_from, target networks start as copies of the loaded online ones (the thesis) or load the source's targets
 

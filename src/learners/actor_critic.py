@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import copy
 import functools
-from typing import Any, Callable
+from typing import Any, Callable, Sequence
 
 import torch
 import torch.nn as nn
@@ -29,6 +29,7 @@ from ..modules.grouping import AgentGroups
 from ..registry import critics, mixers
 from ..utils.device import device_of
 from .flat_params import FlatParameters
+from .replicated import joint_backward, joint_call
 from .targets import adam
 
 # |tanh z| > 0.999 (tanh'(z) < 0.002): an action this close to the Box edge barely moves under
@@ -155,24 +156,54 @@ class ActorCriticLearner:
         return self.actor_loss(objective, z), z
 
     def train(self, batch: TransitionBatch, t_env: int) -> dict[str, float]:
+        """One update: ``train_replicas`` with this learner alone."""
+        return self.train_replicas([self], [batch], [t_env])[0]
+
+    @classmethod
+    def train_replicas(cls, learners: Sequence[ActorCriticLearner], batches: Sequence[TransitionBatch],
+                       t_envs: Sequence[int]) -> list[dict[str, float]]:
         """One critic step on the learner's critic loss, one actor step on its actor objective,
-        then the Polyak update (FACMAC eq. 46–47, MADDPG eq. 44–45; JAD3 adds the policy delay)."""
-        critic_loss, q = self.critic_loss(batch)
-        critic_norm = self.critic_step(critic_loss)
-        actor_loss, z = self.policy_loss(batch)
-        actor_norm = self.actor_step(actor_loss)
-        self.update_targets()
-        self.n_updates += 1
-        return {"critic_loss": critic_loss.item(), "actor_loss": actor_loss.item(), "q_taken_mean": q.mean().item(),
-                "critic_grad_norm": critic_norm, "actor_grad_norm": actor_norm, "actor_saturated": saturated_fraction(z)}
+        then the Polyak update (FACMAC eq. 46–47, MADDPG eq. 44–45), for each replica (one per
+        seed); the replicas' losses are one computation (``replicated``)."""
+        critic_loss, q = cls.joint(learners, "critic_loss", [(b,) for b in batches])
+        critic_norm = cls.critic_steps(learners, critic_loss)
+        actor_loss, z = cls.joint(learners, "policy_loss", [(b,) for b in batches])
+        actor_norm = cls.actor_steps(learners, actor_loss)
+        for learner in learners:
+            learner.update_targets()
+            learner.n_updates += 1
+        return [{"critic_loss": critic_loss[k].item(), "actor_loss": actor_loss[k].item(),
+                 "q_taken_mean": q[k].mean().item(), "critic_grad_norm": critic_norm[k],
+                 "actor_grad_norm": actor_norm[k], "actor_saturated": saturated_fraction(z[k])}
+                for k in range(len(learners))]
 
-    def critic_step(self, loss: torch.Tensor) -> float:
-        return self.critic_weights.grad_step(self.critic_optimiser, loss, self.cfg.critic_grad_norm_clip)
+    # --- the replicas' joint losses and their steps ----------------------------------------------
+    @staticmethod
+    def joint(learners: Sequence[ActorCriticLearner], loss: str, args: Sequence[Sequence[Any]]) -> tuple:
+        """``loss(*args[k])`` of every replica k, outputs stacked on a leading replica axis."""
+        return joint_call(learners, loss, args, lambda learner: learner.loss_modules())
 
-    def actor_step(self, loss: torch.Tensor) -> float:
+    def loss_modules(self) -> dict[str, nn.Module]:
+        """The networks the losses read, by name (the same names in every replica)."""
+        return {k: m for k, m in self._modules().items() if isinstance(m, nn.Module)}
+
+    @staticmethod
+    def critic_steps(learners: Sequence[ActorCriticLearner], loss: torch.Tensor) -> list[float]:
+        joint_backward(loss, [learner.critic_weights for learner in learners])
+        return [learner.critic_step() for learner in learners]
+
+    @staticmethod
+    def actor_steps(learners: Sequence[ActorCriticLearner], loss: torch.Tensor) -> list[float]:
         """Gradients flow into the actor parameters only; no critic or mixer weight changes."""
-        return self.actor_weights.grad_step(self.actor_optimiser, loss, self.cfg.actor_grad_norm_clip,
-                                            only_these=True)
+        joint_backward(loss, [learner.actor_weights for learner in learners], only_these=True)
+        return [learner.actor_step() for learner in learners]
+
+    def critic_step(self) -> float:
+        """Clip the critic (+mixer) gradient and step its optimiser; the pre-clip norm."""
+        return self.critic_weights.clip_and_step(self.critic_optimiser, self.cfg.critic_grad_norm_clip)
+
+    def actor_step(self) -> float:
+        return self.actor_weights.clip_and_step(self.actor_optimiser, self.cfg.actor_grad_norm_clip)
 
     def update_targets(self) -> None:
         """Polyak: target ← (1 − τ)·target + τ·online, for actors, critics and mixers."""

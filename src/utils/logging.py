@@ -24,11 +24,35 @@ def console_logger(name: str = "decomarl") -> logging.Logger:
     log = logging.getLogger(name)
     if not any(isinstance(h, CurrentStderrHandler) for h in log.handlers):
         h = CurrentStderrHandler()
-        h.setFormatter(logging.Formatter("[%(levelname)s %(asctime)s] %(message)s", "%H:%M:%S"))
+        h.setFormatter(logging.Formatter(CONSOLE_FORMAT, "%H:%M:%S"))
         log.addHandler(h)
     log.setLevel(logging.INFO)
     log.propagate = False
     return log
+
+
+CONSOLE_FORMAT = "[%(levelname)s %(asctime)s] %(message)s"
+
+
+def replica_logger(label: str, cout: str | None) -> logging.Logger:
+    """A console for one of several runs in a process (``seeds``): stderr lines start with
+    ``label``; ``cout``: also appended to that file (the run's cout.txt, which Sacred's capture
+    cannot split between runs). Not registered by name: close it with ``close_logger``."""
+    log = logging.Logger(f"decomarl.{label}", logging.INFO)
+    h = CurrentStderrHandler()
+    h.setFormatter(logging.Formatter(CONSOLE_FORMAT.replace("%(message)s", f"{label} %(message)s"), "%H:%M:%S"))
+    log.addHandler(h)
+    if cout:
+        f = logging.FileHandler(cout, encoding="utf-8")
+        f.setFormatter(logging.Formatter(CONSOLE_FORMAT, "%H:%M:%S"))
+        log.addHandler(f)
+    return log
+
+
+def close_logger(log: logging.Logger) -> None:
+    for h in list(log.handlers):
+        h.close()
+        log.removeHandler(h)
 
 
 class Logger:

@@ -1,0 +1,151 @@
+"""Several seeds in one process (``seeds: [...]``).
+
+* The joint update of several actor-critic replicas (one vmapped forward and backward) equals each
+  replica's own update on the same batch, for every actor-critic learner, also when the replicas'
+  policy delays are out of phase.
+* ``seeds=[s]`` trains exactly the run ``seed=s``; ``seeds=[a, b]`` writes two ordinary run dirs
+  whose metrics equal those of the runs ``seed=a`` and ``seed=b`` (a learner updated replica by
+  replica: bit for bit; with the joint update: to float tolerance in the first log window).
+* SIGTERM stops every seed's run with a checkpoint; each run then resumes on its own, exactly as
+  the uninterrupted run of its seed.
+"""
+from __future__ import annotations
+
+import os
+import signal
+import time
+
+import pytest
+import torch
+
+from conftest import assert_completed, read_metrics, read_run, run_main, sacred_run_dirs, start_main
+from decomarl.envs.base import EnvInfo
+from test_continuous_maths import INFO3, build, make_batch
+
+INFO1 = EnvInfo(1, 3, 3, 10, "continuous", 3, (-1.0,) * 3, (1.0,) * 3)  # the single-agent view (TD3)
+LEARNERS = {
+    "jad3_individual": ("jad3", {"actor_update": "individual", "policy_delay": 2}, INFO3),
+    "jad3_joint": ("jad3", {"actor_update": "joint", "critic_clip_per_approximation": True, "policy_delay": 2},
+                   INFO3),
+    "facmac": ("facmac", {}, INFO3),
+    "iql_continuous": ("iql_continuous", {}, INFO3),
+    "maddpg": ("maddpg", {}, INFO3),
+    "td3": ("td3", {"policy_delay": 2}, INFO1),
+}
+
+
+def flat_state(learner) -> list[torch.Tensor]:
+    return [w.flat.detach().clone() for w in (learner.actor_weights, learner.critic_weights,
+                                               learner.target_actor_weights, learner.target_critic_weights)]
+
+
+@pytest.mark.parametrize("name", list(LEARNERS))
+def test_joint_update_equals_each_replicas_own_update(name):
+    alg, overrides, info = LEARNERS[name]
+    overrides = {"actor_hidden_dim": 16, "critic_hidden_dim": 16, **overrides}
+    make = lambda seed: build(alg, {**overrides, "seed": seed}, info=info, seed=seed)[2]  # noqa: E731
+    alone, together = [make(1), make(2)], [make(1), make(2)]
+    for lrn in (alone[1], together[1]):  # replica 2 one update ahead: the policy delays are out of phase
+        lrn.train(make_batch(info, B=8, seed=99), 0)
+    cls = type(together[0])
+    for step in range(5):
+        batches = [make_batch(info, B=8, seed=10 * step + k) for k in range(2)]
+        t_envs = [100 * step, 100 * step + 7]
+        expected = [lrn.train(b, t) for lrn, b, t in zip(alone, batches, t_envs)]
+        got = cls.train_replicas(together, batches, t_envs)
+        for exp, out in zip(expected, got):
+            assert exp.keys() == out.keys()
+            for k in exp:
+                assert out[k] == pytest.approx(exp[k], rel=1e-4, abs=1e-6), (step, k)
+    for a, b in zip(alone, together):
+        for x, y in zip(flat_state(a), flat_state(b)):
+            torch.testing.assert_close(y, x, rtol=1e-4, atol=1e-5)
+    assert not torch.allclose(flat_state(together[0])[0], flat_state(together[1])[0])  # two different replicas
+
+
+def test_joint_update_with_one_replica_is_the_plain_update():
+    a, b = (build("jad3", {"seed": 3}, seed=3)[2] for _ in range(2))
+    batch = make_batch(seed=4)
+    assert a.train(batch, 50) == type(b).train_replicas([b], [batch], [50])[0]
+    for x, y in zip(flat_state(a), flat_state(b)):
+        assert torch.equal(x, y)
+
+
+# ------------------------------------------------------------------------------ through src/main.py
+SHORT = ["t_max=500", "test_interval=250", "log_interval=250", "test_nepisode=2", "save_model=False",
+         "use_tensorboard=False", "use_tqdm=False"]
+RUNS = {"qmix": ["--config=qmix", "--env-config=pistonball", "with", "env_args.n_pistons=5", "batch_size=2",
+                 "env_args.max_cycles=50", *SHORT],
+        "jad3": ["--config=jad3", "--env-config=pistonball_continuous", "with", "env_args.n_pistons=5",
+                 "start_steps=200", "learning_starts=200", "env_args.max_cycles=50", *SHORT]}
+RATES = ("env_steps_per_s", "updates_per_s")  # wall-clock rates differ between any two runs
+
+
+def curves(run_dir: str) -> dict[str, list[float]]:
+    return {k: v["values"] for k, v in read_metrics(run_dir).items() if k not in RATES}
+
+
+def train(tmp_path, alg: str, *updates: str) -> list[str]:
+    proc = run_main([*RUNS[alg], f"local_results_path={tmp_path}", *updates], cwd=str(tmp_path))
+    dirs = sacred_run_dirs(str(tmp_path))
+    for d in dirs:
+        assert_completed(proc, d)
+    return dirs
+
+
+@pytest.fixture(scope="module")
+def single_runs(tmp_path_factory):
+    """The runs seed=1 and seed=2 of each config, one process each."""
+    return {(alg, s): curves(train(tmp_path_factory.mktemp(f"{alg}{s}"), alg, f"seed={s}")[0])
+            for alg in RUNS for s in (1, 2)}
+
+
+def test_one_seed_in_seeds_is_the_run_of_that_seed(single_runs, tmp_path):
+    (run_dir,) = train(tmp_path, "jad3", "seeds=[2]")
+    assert curves(run_dir) == single_runs[("jad3", 2)]
+
+
+def test_seeds_write_one_ordinary_run_per_seed(single_runs, tmp_path):
+    """QMIX is updated replica by replica: each run is bit for bit the run of its seed."""
+    dirs = train(tmp_path, "qmix", "seeds=[1,2]")
+    assert len(dirs) == 2
+    for run_dir, seed in zip(dirs, (1, 2)):
+        assert read_run(run_dir)["status"] == "COMPLETED"
+        with open(os.path.join(run_dir, "config.json")) as f:
+            text = f.read()
+        assert f'"seed": {seed},' in text and '"seeds": null' in text
+        with open(os.path.join(run_dir, "cout.txt")) as f:
+            assert "finished:" in f.read()
+        assert curves(run_dir) == single_runs[("qmix", seed)]
+
+
+def test_seeds_with_the_joint_update_match_their_single_runs_to_float_tolerance(single_runs, tmp_path):
+    """JAD3's replicas share one vmapped update: the first log window agrees to float precision
+    (later the tiny differences change which actions are taken and the curves part)."""
+    dirs = train(tmp_path, "jad3", "seeds=[1,2]")
+    for run_dir, seed in zip(dirs, (1, 2)):
+        got, want = curves(run_dir), single_runs[("jad3", seed)]
+        assert got["test_return_mean"][0] == want["test_return_mean"][0]  # the untrained policy
+        for key in ("critic_loss", "q_taken_mean", "critic_grad_norm"):
+            assert got[key][0] == pytest.approx(want[key][0], rel=1e-4), key
+    assert curves(dirs[0])["critic_loss"][0] != curves(dirs[1])["critic_loss"][0]
+
+
+def test_sigterm_stops_every_seed_and_each_resumes_exactly(tmp_path):
+    long = [*RUNS["qmix"], "t_max=2000", "save_model=True", "save_model_interval=250"]
+    ref = start_main([*long, f"local_results_path={tmp_path / 'ref'}", "seed=1"], cwd=str(tmp_path))
+    proc = start_main([*long, f"local_results_path={tmp_path / 'res'}", "seeds=[1,2]"], cwd=str(tmp_path))
+    models = [tmp_path / "res" / "sacred" / "pistonball" / "qmix" / str(i) / "models" for i in (1, 2)]
+    deadline = time.time() + 300
+    while not all(m.is_dir() and any(m.iterdir()) for m in models):
+        assert proc.poll() is None and time.time() < deadline, proc.stderr.read() if proc.poll() is not None else ""
+        time.sleep(0.5)
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 128 + signal.SIGTERM, err
+    dirs = sacred_run_dirs(str(tmp_path / "res"))
+    assert [read_run(d)["status"] for d in dirs] == ["INTERRUPTED", "INTERRUPTED"], err
+    resumed = run_main(["--config=qmix", "--env-config=pistonball", "with", f"resume={dirs[0]}"], cwd=str(tmp_path))
+    assert_completed(resumed, dirs[0])
+    ref.communicate(timeout=300)
+    assert curves(dirs[0]) == curves(sacred_run_dirs(str(tmp_path / "ref"))[0])
