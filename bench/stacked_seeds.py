@@ -8,8 +8,10 @@ from real episodes; then one loss forward + backward per seed is timed three way
   case repeated K times, e.g. ``shared`` -> K blocks of N agents), so each layer runs once for
   all seeds as a grouped ``baddbmm`` — the layout a seed axis would use. An estimate: its mixer
   mixes K·N agents at once where K replicas would mix N each (about the same arithmetic);
-- ``vmap``: ``torch.func.vmap`` over the K weight sets and batches (``functional_call`` on the
-  learner's own modules); not for recurrent agents (no batching rule for ``aten::gru``).
+- ``vmap``: the joint update of ``seeds=[...]`` with ``replica_update: joint``
+  (``learners/replicated.py``: ``torch.func.vmap`` over the K weight sets and batches, one
+  backward); the actor-critic learners only (not for recurrent agents: no batching rule for
+  ``aten::gru``).
 
 Printed: the cost of one seed's update in each mode and the speed-up over ``separate``.
 Stacking removes per-op overhead only; where the update's arithmetic dominates (batch 100 with
@@ -28,10 +30,10 @@ import time
 from typing import Any, Callable
 
 import torch
-from torch.func import functional_call, vmap
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from _common import make_experiment  # noqa: E402
+from decomarl.learners.replicated import joint_backward, joint_call  # noqa: E402
 
 # name -> (alg, env, overrides, episodes to fill the buffer, what the loss covers)
 CASES: dict[str, tuple[str, str, dict, int, str]] = {
@@ -130,14 +132,13 @@ def setup(case: str, k: int) -> dict[str, Callable[[], None]]:
         wide_mod(*fields(wide_batch), *wide_noise).backward()
 
     modes = {"separate": separate, "wide": wide}
-    if alg != "qmix":
-        names = [name for name, _ in mods[0].named_parameters()]
-        params = {name: torch.stack([dict(m.named_parameters())[name].detach() for m in mods]).requires_grad_()
-                  for name in names}
-        inputs = [torch.stack(ts) for ts in zip(*[fields(b) + list(x) for b, x in zip(batches, noise)])]
+    if alg != "qmix":  # the joint update of ``seeds`` with ``replica_update: joint``
+        learners_ = [e.learner for e in exps]
+        loss_args = [(b, *x) for b, x in zip(batches, noise)]
 
         def stacked() -> None:
-            vmap(lambda p, *t: functional_call(mods[0], p, t))(params, *inputs).sum().backward()
+            joint_backward(joint_call(learners_, "critic_loss", loss_args, lambda lrn: lrn.loss_modules())[0],
+                           [lrn.critic_weights for lrn in learners_])
 
         modes["vmap"] = stacked
     return modes

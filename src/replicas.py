@@ -8,9 +8,10 @@ ends, the others go on. Python's, numpy's and torch's global generators are swap
 around everything it does, so the replicas never draw from each other's streams and each one
 replays exactly the run ``seed=<s>`` would have made.
 
-The updates run one replica after another (``learner.train``). A learner class may define
-``train_replicas(learners, batches, t_envs) -> list[stats]`` to do them as one computation
-instead; it is called with two or more replicas whose updates are due at once.
+The updates run one replica after another (``learner.train``), or, with ``replica_update: joint``
+(``auto`` on a GPU), as one computation where the learner class defines ``train_replicas(learners,
+batches, t_envs) -> list[stats]`` (the actor-critic learners: ``learners/replicated.py``); it is
+called with every replica whose update is due, two or more.
 """
 from __future__ import annotations
 
@@ -24,6 +25,13 @@ import numpy as np
 import torch
 
 from .errors import RunInterrupted
+from .utils.device import device_of
+
+
+def joint_updates(cfg: Any) -> bool:
+    """``replica_update``: ``joint``, ``each``, or ``auto`` (joint on a GPU only)."""
+    mode = cfg.replica_update
+    return mode == "joint" or (mode == "auto" and device_of(cfg).type != "cpu")
 
 
 class GlobalGenerators:
@@ -48,6 +56,7 @@ class Replicas:
     def __init__(self, experiments: Sequence[Any], streams: Sequence[GlobalGenerators]) -> None:
         self.experiments, self.streams = list(experiments), list(streams)
         self.swap = len(self.experiments) > 1
+        self.joint = bool(self.experiments) and joint_updates(self.experiments[0].cfg)
 
     @contextmanager
     def own_streams(self, i: int) -> Iterator[None]:
@@ -109,8 +118,8 @@ class Replicas:
     def update(self, due: list[int], outcome: dict[int, Any]) -> dict[int, dict[str, float]]:
         """One update of every replica in ``due``: their stats by replica."""
         exps = [self.experiments[i] for i in due]
-        together = getattr(type(exps[0].learner), "train_replicas", None) if exps else None
-        if together is not None and len(exps) > 1 and len({type(e.learner) for e in exps}) == 1:
+        together = getattr(type(exps[0].learner), "train_replicas", None) if self.joint and exps else None
+        if together is not None and len(exps) > 1:
             batches = {}
             for i in due:
                 self._guard(i, outcome, lambda i=i: batches.__setitem__(i, self.experiments[i].next_batch()))

@@ -4,8 +4,8 @@
   replica's own update on the same batch, for every actor-critic learner, also when the replicas'
   policy delays are out of phase.
 * ``seeds=[s]`` trains exactly the run ``seed=s``; ``seeds=[a, b]`` writes two ordinary run dirs
-  whose metrics equal those of the runs ``seed=a`` and ``seed=b`` (a learner updated replica by
-  replica: bit for bit; with the joint update: to float tolerance in the first log window).
+  whose metrics equal those of the runs ``seed=a`` and ``seed=b`` (updated replica by replica:
+  bit for bit; with the joint update: to float tolerance in the first log window).
 * SIGTERM stops every seed's run with a checkpoint; each run then resumes on its own, exactly as
   the uninterrupted run of its seed.
 """
@@ -105,9 +105,11 @@ def test_one_seed_in_seeds_is_the_run_of_that_seed(single_runs, tmp_path):
     assert curves(run_dir) == single_runs[("jad3", 2)]
 
 
-def test_seeds_write_one_ordinary_run_per_seed(single_runs, tmp_path):
-    """QMIX is updated replica by replica: each run is bit for bit the run of its seed."""
-    dirs = train(tmp_path, "qmix", "seeds=[1,2]")
+@pytest.mark.parametrize("alg", list(RUNS))
+def test_seeds_write_one_ordinary_run_per_seed(alg, single_runs, tmp_path):
+    """Replica by replica (QMIX always, JAD3 with ``replica_update: each``, the CPU default): each
+    run is bit for bit the run of its seed."""
+    dirs = train(tmp_path, alg, "seeds=[1,2]", "replica_update=each")
     assert len(dirs) == 2
     for run_dir, seed in zip(dirs, (1, 2)):
         assert read_run(run_dir)["status"] == "COMPLETED"
@@ -116,13 +118,13 @@ def test_seeds_write_one_ordinary_run_per_seed(single_runs, tmp_path):
         assert f'"seed": {seed},' in text and '"seeds": null' in text
         with open(os.path.join(run_dir, "cout.txt")) as f:
             assert "finished:" in f.read()
-        assert curves(run_dir) == single_runs[("qmix", seed)]
+        assert curves(run_dir) == single_runs[(alg, seed)]
 
 
 def test_seeds_with_the_joint_update_match_their_single_runs_to_float_tolerance(single_runs, tmp_path):
     """JAD3's replicas share one vmapped update: the first log window agrees to float precision
     (later the tiny differences change which actions are taken and the curves part)."""
-    dirs = train(tmp_path, "jad3", "seeds=[1,2]")
+    dirs = train(tmp_path, "jad3", "seeds=[1,2]", "replica_update=joint")
     for run_dir, seed in zip(dirs, (1, 2)):
         got, want = curves(run_dir), single_runs[("jad3", seed)]
         assert got["test_return_mean"][0] == want["test_return_mean"][0]  # the untrained policy
