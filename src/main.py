@@ -194,24 +194,26 @@ def run_seeds(alg: str, env: str, layers: dict[str, Any], cfg: dict[str, Any], a
     except (ConfigError, ValueError) as e:
         print(f"decomarl: error: {e}", file=sys.stderr)
         return 2
-    for s in seeds:
-        ex = make_experiment(alg, env, with_new_keys(layers, {**cfg, **own}), body=hub.join,
-                             console=lambda run_dir, s=s: replica_logger(
-                                 f"[seed {s}]", os.path.join(run_dir, "cout.txt") if run_dir else None))
-        ex.observers.extend(observers[s])
-        updates = lambda u, s=s: {**command_line_values(alg, env, u), **own, "seed": s}  # noqa: E731
-        t = threading.Thread(target=lambda ex=ex, s=s, updates=updates: codes.__setitem__(
-            s, run_sacred(ex, argv, normalise=updates, capture="no")), name=f"seed {s}")
-        t.start()
-        threads.append(t)
-        hub.wait_for(s, t)  # run ids follow the seed order
+    previous = signal.signal(signal.SIGTERM, _stopped_early)  # until training starts (Replicas' own handler)
     try:
+        for s in seeds:
+            ex = make_experiment(alg, env, with_new_keys(layers, {**cfg, **own}), body=hub.join,
+                                 console=lambda run_dir, s=s: replica_logger(
+                                     f"[seed {s}]", os.path.join(run_dir, "cout.txt") if run_dir else None))
+            ex.observers.extend(observers[s])
+            updates = lambda u, s=s: {**command_line_values(alg, env, u), **own, "seed": s}  # noqa: E731
+            t = threading.Thread(target=lambda ex=ex, s=s, updates=updates: codes.__setitem__(
+                s, run_sacred(ex, argv, normalise=updates, capture="no")), name=f"seed {s}")
+            t.start()
+            threads.append(t)
+            hub.wait_for(s, t)  # run ids follow the seed order
         hub.serve(Training)
-    except KeyboardInterrupt:
-        pass  # every run ends with it (second SIGINT); their threads print it
+    except (KeyboardInterrupt, RunInterrupted) as e:  # every run ends with it; their threads print it
+        hub.abort(e)
     finally:
         for t in threads:
             t.join()
+        signal.signal(signal.SIGTERM, previous)
     return next((codes[s] for s in seeds if codes.get(s, 1) != 0), 0)
 
 

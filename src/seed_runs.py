@@ -12,7 +12,7 @@ import threading
 from dataclasses import dataclass, field
 from typing import Any, Callable, Sequence
 
-from .errors import RunError
+from .errors import RunError, RunInterrupted
 from .replicas import GlobalGenerators, Replicas
 
 
@@ -32,12 +32,15 @@ class SeedHub:
         self.seeds = [int(s) for s in seeds]
         self.seats: dict[int, Seat] = {}
         self.arrived = threading.Condition()
+        self.aborted: BaseException | None = None
 
     # --- in each seed's thread ----------------------------------------------------------------
     def join(self, cfg: Any, logger: Any, run_dir: str | None) -> dict[str, float]:
         """A seed run's main function: wait for the shared loop, return this seed's result."""
         seat = Seat(cfg, logger, run_dir)
         with self.arrived:
+            if self.aborted is not None:
+                raise self.aborted
             self.seats[int(cfg.seed)] = seat
             self.arrived.notify_all()
         seat.done.wait()
@@ -55,6 +58,15 @@ class SeedHub:
                 self.arrived.wait(0.2)
         return True
 
+    def abort(self, err: BaseException) -> None:
+        """End every run that has joined with ``err`` (an interrupt before training started)."""
+        with self.arrived:
+            self.aborted = err
+            for seat in self.seats.values():
+                if seat.outcome is None:
+                    seat.outcome = err
+                seat.done.set()
+
     def serve(self, build: Callable[[Any, Any, str | None], Any]) -> None:
         """Build each joined seed's experiment (``build(cfg, logger, run_dir)``) in seed order,
         train them together and hand each run its outcome. An interrupt or error that ends the
@@ -65,6 +77,8 @@ class SeedHub:
             for seat in seats:
                 try:
                     experiments.append(build(seat.cfg, seat.logger, seat.run_dir))
+                except RunInterrupted:  # SIGTERM while building: every run ends with it
+                    raise
                 except Exception as err:  # noqa: BLE001 - this seed's run records it; the others go on
                     seat.outcome = err
                     continue
