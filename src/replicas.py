@@ -16,8 +16,6 @@ called with every replica whose update is due, two or more.
 from __future__ import annotations
 
 import random
-import signal
-import threading
 from contextlib import contextmanager
 from typing import Any, Iterator, Sequence
 
@@ -26,6 +24,7 @@ import torch
 
 from .errors import RunInterrupted
 from .utils.device import device_of
+from .utils.signals import stop_signals_to
 
 
 def joint_updates(cfg: Any) -> bool:
@@ -75,14 +74,8 @@ class Replicas:
             e._on_signal(signum, frame)
 
     def train(self) -> list[Any]:
-        handlers = {}
-        if threading.current_thread() is threading.main_thread():
-            handlers = {s: signal.signal(s, self._on_signal) for s in (signal.SIGTERM, signal.SIGINT)}
-        try:
+        with stop_signals_to(self._on_signal):
             return self._train()
-        finally:
-            for s, h in handlers.items():
-                signal.signal(s, h)
 
     def _train(self) -> list[Any]:
         outcome: dict[int, Any] = {}

@@ -14,7 +14,6 @@ import math
 import random
 import signal
 import sys
-import threading
 import time
 from dataclasses import asdict, dataclass, field
 from typing import Any
@@ -31,6 +30,7 @@ from .utils.allocator import keep_freed_memory
 from .utils.device import device_of
 from .utils.logging import Logger, mean_stats
 from .utils.sacred_files import trim_metrics
+from .utils.signals import stop_signals_to
 from .utils.transfer import transfer_weights
 
 
@@ -172,14 +172,8 @@ class Experiment:
         stats = self.start()
         if self.cfg.evaluate:
             return stats
-        handlers = {}
-        if threading.current_thread() is threading.main_thread():
-            handlers = {s: signal.signal(s, self._on_signal) for s in (signal.SIGTERM, signal.SIGINT)}
-        try:
+        with stop_signals_to(self._on_signal):
             return self._train()
-        finally:
-            for s, h in handlers.items():
-                signal.signal(s, h)
 
     def start(self) -> dict[str, float]:
         """Resume, load a checkpoint or transfer weights, as the config says; with ``evaluate``

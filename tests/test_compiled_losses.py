@@ -14,7 +14,7 @@ from torch._dynamo.utils import counters
 
 from decomarl.envs.base import EnvInfo
 
-from test_continuous_maths import INFO3, build, make_batch
+from test_continuous_maths import INFO3, build, flat_state, make_batch
 
 INFO_TD3 = EnvInfo(1, 3, 3, 10, "continuous", 3, (-1.0,) * 3, (1.0,) * 3)
 CASES = {
@@ -29,17 +29,12 @@ CASES = {
 SMALL = {"actor_hidden_dim": 16, "critic_hidden_dim": 16, "actor_preact_reg": 0.01}
 
 
-def _state(learner) -> list[torch.Tensor]:
-    return [w.flat.detach().clone() for w in (learner.actor_weights, learner.critic_weights,
-                                              learner.target_actor_weights, learner.target_critic_weights)]
-
-
 @pytest.mark.parametrize("name", list(CASES))
 def test_compiled_updates_equal_eager_updates_and_compile_once(name):
     alg, over, info = CASES[name]
     _, _, eager = build(alg, {**SMALL, **over, "compile": False}, info=info)
     _, _, comp = build(alg, {**SMALL, **over, "compile": True}, info=info)
-    for a, b in zip(_state(eager), _state(comp)):
+    for a, b in zip(flat_state(eager), flat_state(comp)):
         assert torch.equal(a, b)  # same seed, same start
     for loss in (comp.critic_loss, comp.policy_loss):
         assert hasattr(loss, "graph"), "compile: true did not compile the losses"
@@ -50,12 +45,12 @@ def test_compiled_updates_equal_eager_updates_and_compile_once(name):
         assert se.keys() == sc.keys()
         for key in se:
             assert sc[key] == pytest.approx(se[key], rel=1e-4, abs=1e-6), f"update {k}: {key}"
-        for a, b in zip(_state(eager), _state(comp)):
+        for a, b in zip(flat_state(eager), flat_state(comp)):
             torch.testing.assert_close(b, a, rtol=1e-4, atol=1e-6)
         if k == 1:  # both losses have run (policy_delay 2: the actor first steps at update 2)
             graphs = counters["stats"]["unique_graphs"]
     assert counters["stats"]["unique_graphs"] == graphs, "a new t_env or batch recompiled a loss"
-    assert not torch.equal(_state(comp)[0], _state(build(alg, {**SMALL, **over}, info=info)[2])[0])  # it learned
+    assert not torch.equal(flat_state(comp)[0], flat_state(build(alg, {**SMALL, **over}, info=info)[2])[0])  # it learned
 
 
 def test_losses_run_eagerly_with_compile_false():

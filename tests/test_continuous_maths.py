@@ -58,6 +58,12 @@ def make_batch(info: EnvInfo = INFO3, B: int = 16, seed: int = 0, feat: int | No
         next_obs=torch.randn(B, N, Fd, generator=g), next_state=torch.randn(B, S, generator=g))
 
 
+def flat_state(learner) -> list[torch.Tensor]:
+    """Copies of an actor-critic learner's four flat weight buffers (actor, critic, their targets)."""
+    return [w.flat.detach().clone() for w in (learner.actor_weights, learner.critic_weights,
+                                               learner.target_actor_weights, learner.target_critic_weights)]
+
+
 def snapshot(module) -> list[torch.Tensor]:
     return [p.detach().clone() for p in module.parameters()]
 

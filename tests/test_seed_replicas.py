@@ -20,7 +20,7 @@ import torch
 
 from conftest import assert_completed, read_metrics, read_run, run_main, sacred_run_dirs, start_main
 from decomarl.envs.base import EnvInfo
-from test_continuous_maths import INFO3, build, make_batch
+from test_continuous_maths import INFO3, build, flat_state, make_batch
 
 INFO1 = EnvInfo(1, 3, 3, 10, "continuous", 3, (-1.0,) * 3, (1.0,) * 3)  # the single-agent view (TD3)
 LEARNERS = {
@@ -32,11 +32,6 @@ LEARNERS = {
     "maddpg": ("maddpg", {}, INFO3),
     "td3": ("td3", {"policy_delay": 2}, INFO1),
 }
-
-
-def flat_state(learner) -> list[torch.Tensor]:
-    return [w.flat.detach().clone() for w in (learner.actor_weights, learner.critic_weights,
-                                               learner.target_actor_weights, learner.target_critic_weights)]
 
 
 @pytest.mark.parametrize("name", list(LEARNERS))

@@ -6,13 +6,12 @@ from __future__ import annotations
 import argparse
 import os
 import shlex
-import signal
 import sys
-import threading
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from typing import Any, Protocol
 
+from ..utils.signals import stop_signals_to
 from .job import RunJob, RunResult
 from .local import LocalBackend
 from .ray_cluster import RayBackend
@@ -161,19 +160,11 @@ def sigterm_as_ctrl_c() -> Iterator[None]:
     SIGTERM, save a checkpoint and end INTERRUPTED (resumable), never left orphaned. SIGINT is
     caught here too: a sweep started in the background (``cmd &`` in a script) inherits SIGINT
     ignored, and ``kill -INT`` must stop it all the same."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-
     def _interrupt(signum: int, frame: Any) -> None:  # noqa: ARG001 - signal handler signature
         raise KeyboardInterrupt
 
-    previous = {sig: signal.signal(sig, _interrupt) for sig in (signal.SIGTERM, signal.SIGINT)}
-    try:
+    with stop_signals_to(_interrupt):
         yield
-    finally:
-        for sig, handler in previous.items():
-            signal.signal(sig, handler)
 
 
 def replace_only(argv: list[str], ids: list[str]) -> list[str]:
