@@ -17,7 +17,8 @@ from .config_loader import ConfigError, build_config, command_line_values, flatt
 MAY_CHANGE = frozenset({
     "resume", "t_max", "use_tqdm", "use_tensorboard", "local_results_path", "observers", "sql_url", "mongo_url",
     "env_step_timeout", "save_model", "save_model_interval", "save_buffer", "log_interval", "keep_freed_memory",
-    "torch_threads", "test_interval", "device",  # another device: the same maths, other float rounding
+    "torch_threads", "test_interval", "replica_update",  # how a seeds group updates: never a lone run's maths
+    "device",  # another device: the same maths, other float rounding
 })
 
 
