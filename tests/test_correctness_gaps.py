@@ -180,13 +180,14 @@ def test_jad3_logs_actor_stats_of_actor_steps_only():
     stats, so the window's actor_loss is the mean over the two actor steps."""
     cfg, mac, learner = build("jad3", {"policy_delay": 2, "policy_delay_first": False, "actor_hidden_dim": 16, "critic_hidden_dim": 16})
     actor_losses = []
-    step = learner.actor_step
+    policy_loss = learner.policy_loss
 
-    def recording_actor_step(loss):
+    def recording_policy_loss(batch):
+        loss, z = policy_loss(batch)
         actor_losses.append(loss.item())
-        return step(loss)
+        return loss, z
 
-    learner.actor_step = recording_actor_step
+    learner.policy_loss = recording_policy_loss
     stats = [learner.train(make_batch(seed=k), t_env=10 * k) for k in range(1, 5)]
 
     assert len(actor_losses) == 2
