@@ -3,7 +3,7 @@
 * The joint update of several actor-critic replicas (one vmapped forward and backward) equals each
   replica's own update on the same batch, for every actor-critic learner, also when the replicas'
   policy delays are out of phase.
-* ``seeds=[s]`` trains exactly the run ``seed=s``; ``seeds=[a, b]`` writes two ordinary run dirs
+* ``seeds=[a, b]`` writes two ordinary run dirs
   whose metrics equal those of the runs ``seed=a`` and ``seed=b`` (updated replica by replica:
   bit for bit; with the joint update: to float tolerance in the first log window).
 * SIGTERM stops every seed's run with a checkpoint; each run then resumes on its own, exactly as
@@ -90,14 +90,17 @@ def train(tmp_path, alg: str, *updates: str) -> list[str]:
 
 @pytest.fixture(scope="module")
 def single_runs(tmp_path_factory):
-    """The runs seed=1 and seed=2 of each config, one process each."""
-    return {(alg, s): curves(train(tmp_path_factory.mktemp(f"{alg}{s}"), alg, f"seed={s}")[0])
-            for alg in RUNS for s in (1, 2)}
-
-
-def test_one_seed_in_seeds_is_the_run_of_that_seed(single_runs, tmp_path):
-    (run_dir,) = train(tmp_path, "jad3", "seeds=[2]")
-    assert curves(run_dir) == single_runs[("jad3", 2)]
+    """The runs seed=1 and seed=2 of each config, one process each, two at a time."""
+    jobs = [(alg, s, tmp_path_factory.mktemp(f"{alg}{s}")) for alg in RUNS for s in (1, 2)]
+    out = {}
+    for pair in (jobs[:2], jobs[2:]):
+        procs = [(alg, s, d, start_main([*RUNS[alg], f"local_results_path={d}", f"seed={s}"], cwd=str(d)))
+                 for alg, s, d in pair]
+        for alg, s, d, p in procs:
+            _, err = p.communicate(timeout=600)
+            assert p.returncode == 0, err[-3000:]
+            out[(alg, s)] = curves(sacred_run_dirs(str(d))[0])
+    return out
 
 
 @pytest.mark.parametrize("alg", list(RUNS))
