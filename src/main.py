@@ -37,9 +37,8 @@ from decomarl.run import Experiment as Training, run_experiment
 from decomarl.seed_runs import SeedHub
 from decomarl.utils.logging import Logger, close_logger, console_logger, replica_logger
 from decomarl.utils.observers import build_observers, run_root
+from decomarl.utils.run_dir_file import RUN_DIR_FILE, record_run_dir
 from decomarl.utils.sacred_files import flush_run
-
-RUN_DIR_FILE = "DECOMARL_RUN_DIR_FILE"  # env var: a file the run writes its run dir to (sweep jobs read it)
 
 SETTINGS.CAPTURE_MODE = "sys"  # "fd" drops the tail of cout.txt under load
 SETTINGS.DEFAULT_BEAT_INTERVAL = 0  # no heartbeat thread: the loop flushes at log intervals (flush_run)
@@ -77,15 +76,21 @@ def prepare(argv: list[str], here: bool = True) -> tuple[str, str, dict[str, Any
         raise ConfigError(f"'{named[0]}': expected key=value after 'with'")
     flat = flatten(overrides)
     cfg = build_config(alg, env, flat)
-    if cfg.get("resume"):  # the run's own config.json, seed included
+    members = [cfg]
+    if cfg.get("resume"):  # each run's own config.json, seed included
         check_resume_alone(cfg)
-        check_resume_dir(str(cfg["resume"]))
-        cfg, added = resumed_config(alg, env, str(cfg["resume"]), flat)
+        members = []
+        for run_dir in resume_dirs(cfg["resume"]):
+            check_resume_dir(run_dir)
+            member, added = resumed_config(alg, env, run_dir, {**flat, "resume": run_dir})
+            members.append(member)
         if added:
             console_logger().warning("resume: keys added since this run started take today's defaults: "
-                                     + ", ".join(f"{k}={v!r}" for k, v in flatten(cfg).items() if k in added))
-    load_components(cfg.get("plugins") or [])
-    validate(cfg, alg_name=alg, here=here)
+                                     + ", ".join(f"{k}={v!r}" for k, v in flatten(member).items() if k in added))
+    load_components(members[0].get("plugins") or [])
+    for member in members:
+        validate(member, alg_name=alg, here=here)
+    cfg = members[0] if len(members) == 1 else resumed_group(members)
     return alg, env, load_layers(alg, env), rest, cfg
 
 
@@ -126,8 +131,7 @@ def make_experiment(alg: str, env: str, layers: dict[str, Any], body: Body = run
         logger = Logger(console(run_dir) if console else console_logger(), _run, tb_dir, flush=lambda: flush_run(_run))
         logger.console.info(f"run directory: {run_dir}" + (" (resumed)" if cfg.resume else ""))
         if run_dir and os.environ.get(RUN_DIR_FILE):
-            with open(os.environ[RUN_DIR_FILE], "w") as f:
-                f.write(os.path.abspath(run_dir))
+            record_run_dir(os.environ[RUN_DIR_FILE], run_dir)
         logger.console.info("config layers: " + " <- ".join(os.path.relpath(p) for p in layer_paths(alg, env)))
         try:
             return body(cfg, logger, run_dir)
@@ -181,27 +185,62 @@ def _stopped_early(signum: int, frame: object) -> None:  # noqa: ARG001 - signal
     raise RunInterrupted(f"stopped by {signal.Signals(signum).name} before training started; no checkpoint", signum)
 
 
+def resume_dirs(value: Any) -> list[str]:
+    """``resume=<run dir>`` -> [it]; ``resume=[<dir>,<dir>,...]`` (the runs of one ``seeds=`` process,
+    to go on together) -> those dirs."""
+    text = str(value).strip()
+    dirs = [d.strip().strip("'\"") for d in text[1:-1].split(",")] if text.startswith("[") and text.endswith("]") \
+        else [text]
+    if not all(dirs):
+        raise ConfigError(f"resume={value}: expected a run dir or a list of run dirs [<dir>,<dir>,...]")
+    if len(set(map(os.path.abspath, dirs))) != len(dirs):
+        raise ConfigError(f"resume={value}: a run dir is listed twice")
+    return dirs
+
+
+def resumed_group(members: list[dict[str, Any]]) -> dict[str, Any]:
+    """The resumed configs of several runs -> one ``seeds`` config that trains them together
+    (``resume`` a list of their dirs, in the order of ``seeds``); they must differ only in seed."""
+    first, seeds = flatten(members[0]), [int(m["seed"]) for m in members]
+    if len(set(seeds)) != len(seeds):
+        raise ConfigError(f"resume: two of these runs have seed {next(s for s in seeds if seeds.count(s) > 1)}; "
+                          f"runs of one process have distinct seeds")
+    for member in members[1:]:
+        other = flatten(member)
+        for key in sorted(set(first) | set(other)):
+            if key not in ("seed", "resume") and first.get(key) != other.get(key):
+                raise ConfigError(f"resume={member['resume']}: its {key} {other.get(key)!r} differs from "
+                                  f"{first.get(key)!r} of {members[0]['resume']}; resume runs that differ "
+                                  f"only in seed together, others apart")
+    return {**members[0], "seeds": seeds, "resume": [m["resume"] for m in members]}
+
+
 def run_seeds(alg: str, env: str, layers: dict[str, Any], cfg: dict[str, Any], argv: list[str]) -> int:
     """``seeds: [s1, s2, ...]``: one Sacred run per seed (config ``seed: s``, ``seeds: null``, no
-    progress bar), started in seed order, each in a thread, trained together by ``SeedHub``.
+    progress bar), started in seed order, each in a thread, trained together by ``SeedHub``;
+    ``resume`` a list (``resumed_group``): seed i's run goes on in place in dir i.
     Exit code: 0 when every run completed, else the first other code in seed order."""
     seeds = [int(s) for s in cfg["seeds"]]
-    root = run_root(cfg, stem(env), stem(alg))
+    resumed = dict(zip(seeds, cfg["resume"])) if isinstance(cfg.get("resume"), list) else {}
     hub, threads, codes = SeedHub(seeds), [], {}
-    own = {"seeds": None, "use_tqdm": False}
+    own = {s: {"seeds": None, "use_tqdm": False, "seed": s, **({"resume": resumed[s]} if resumed else {})}
+           for s in seeds}
     try:
-        observers = {s: build_observers({**cfg, **own, "seed": s}, root) for s in seeds}
+        root = None if resumed else run_root(cfg, stem(env), stem(alg))
+        observers = {s: build_observers({**cfg, **own[s]}, os.path.dirname(os.path.abspath(resumed[s])), resumed[s])
+                     if resumed else build_observers({**cfg, **own[s]}, root) for s in seeds}
     except (ConfigError, ValueError) as e:
         print(f"decomarl: error: {e}", file=sys.stderr)
         return 2
     previous = signal.signal(signal.SIGTERM, _stopped_early)  # until training starts (Replicas' own handler)
     try:
         for s in seeds:
-            ex = make_experiment(alg, env, with_new_keys(layers, {**cfg, **own}), body=hub.join,
+            config = {**cfg, **own[s]} if resumed else with_new_keys(layers, {**cfg, **own[s]})
+            ex = make_experiment(alg, env, config, body=hub.join,
                                  console=lambda run_dir, s=s: replica_logger(
                                      f"[seed {s}]", os.path.join(run_dir, "cout.txt") if run_dir else None))
             ex.observers.extend(observers[s])
-            updates = lambda u, s=s: {**command_line_values(alg, env, u), **own, "seed": s}  # noqa: E731
+            updates = lambda u, s=s: {**command_line_values(alg, env, u), **own[s]}  # noqa: E731
             t = threading.Thread(target=lambda ex=ex, s=s, updates=updates: codes.__setitem__(
                 s, run_sacred(ex, argv, normalise=updates, capture="no")), name=f"seed {s}")
             t.start()
@@ -221,8 +260,9 @@ def main(argv: list[str]) -> int:
     try:
         alg, env, layers, rest, cfg = prepare(argv[1:])
         resume = cfg.get("resume") or None
-        root = os.path.dirname(os.path.abspath(resume)) if resume else run_root(cfg, stem(env), stem(alg))
-        observers = build_observers(cfg, root, resume_dir=resume)
+        if not cfg.get("seeds"):
+            root = os.path.dirname(os.path.abspath(resume)) if resume else run_root(cfg, stem(env), stem(alg))
+            observers = build_observers(cfg, root, resume_dir=resume)
     except (ConfigError, RegistryError, ValueError, FileNotFoundError) as e:
         print(f"decomarl: error: {e}", file=sys.stderr)
         return 2

@@ -6,8 +6,8 @@
 * ``seeds=[a, b]`` writes two ordinary run dirs
   whose metrics equal those of the runs ``seed=a`` and ``seed=b`` (updated replica by replica:
   bit for bit; with the joint update: to float tolerance in the first log window).
-* SIGTERM stops every seed's run with a checkpoint; each run then resumes on its own, exactly as
-  the uninterrupted run of its seed.
+* SIGTERM stops every seed's run with a checkpoint; the runs then resume together in one process
+  (``resume=[<dir>,<dir>]``), or each on its own, exactly as the uninterrupted runs of their seeds.
 """
 from __future__ import annotations
 
@@ -19,7 +19,10 @@ import pytest
 import torch
 
 from conftest import assert_completed, read_metrics, read_run, run_main, sacred_run_dirs, start_main
+from decomarl.config_loader import ConfigError, build_config
 from decomarl.envs.base import EnvInfo
+from decomarl.main import resumed_group
+from decomarl.utils.run_dir_file import RUN_DIR_FILE, read_run_dirs
 from test_continuous_maths import INFO3, build, flat_state, make_batch
 
 INFO1 = EnvInfo(1, 3, 3, 10, "continuous", 3, (-1.0,) * 3, (1.0,) * 3)  # the single-agent view (TD3)
@@ -131,9 +134,8 @@ def test_seeds_with_the_joint_update_match_their_single_runs_to_float_tolerance(
     assert curves(dirs[0])["critic_loss"][0] != curves(dirs[1])["critic_loss"][0]
 
 
-def test_sigterm_stops_every_seed_and_each_resumes_exactly(tmp_path):
-    long = [*RUNS["qmix"], "t_max=2000", "save_model=True", "save_model_interval=250"]
-    ref = start_main([*long, f"local_results_path={tmp_path / 'ref'}", "seed=1"], cwd=str(tmp_path))
+def interrupted_seed_runs(tmp_path, long: list[str]) -> list[str]:
+    """The run dirs of ``seeds=[1,2]`` stopped by SIGTERM once both have a checkpoint."""
     proc = start_main([*long, f"local_results_path={tmp_path / 'res'}", "seeds=[1,2]"], cwd=str(tmp_path))
     models = [tmp_path / "res" / "sacred" / "pistonball" / "qmix" / str(i) / "models" for i in (1, 2)]
     deadline = time.time() + 300
@@ -145,7 +147,35 @@ def test_sigterm_stops_every_seed_and_each_resumes_exactly(tmp_path):
     assert proc.returncode == 128 + signal.SIGTERM, err
     dirs = sacred_run_dirs(str(tmp_path / "res"))
     assert [read_run(d)["status"] for d in dirs] == ["INTERRUPTED", "INTERRUPTED"], err
-    resumed = run_main(["--config=qmix", "--env-config=pistonball", "with", f"resume={dirs[0]}"], cwd=str(tmp_path))
-    assert_completed(resumed, dirs[0])
+    return dirs
+
+
+@pytest.mark.parametrize("together", [True, False], ids=["resumed_together", "resumed_alone"])
+def test_sigterm_stops_every_seed_and_the_runs_resume_exactly(together, tmp_path):
+    long = [*RUNS["qmix"], "t_max=2000", "save_model=True", "save_model_interval=250"]
+    ref = start_main([*long, f"local_results_path={tmp_path / 'ref'}", "seeds=[1,2]"], cwd=str(tmp_path))
+    dirs = interrupted_seed_runs(tmp_path, long)
+    file = tmp_path / "run_dirs.txt"
+    resume = f"resume=[{dirs[0]},{dirs[1]}]" if together else f"resume={dirs[0]}"
+    resumed = run_main(["--config=qmix", "--env-config=pistonball", "with", resume], cwd=str(tmp_path),
+                       env={RUN_DIR_FILE: str(file)})
     ref.communicate(timeout=300)
-    assert curves(dirs[0]) == curves(sacred_run_dirs(str(tmp_path / "ref"))[0])
+    refs = sacred_run_dirs(str(tmp_path / "ref"))
+    for run_dir, want in list(zip(dirs, refs))[:2 if together else 1]:
+        assert_completed(resumed, run_dir)
+        assert curves(run_dir) == curves(want)
+    assert read_run_dirs(str(file)) == [os.path.abspath(d) for d in dirs[:2 if together else 1]]
+    if not together:
+        assert read_run(dirs[1])["status"] == "INTERRUPTED"
+
+
+@pytest.mark.parametrize("change, error", [
+    (lambda cfgs: cfgs[1].update(lr=0.1), "lr 0.1 differs from"),
+    (lambda cfgs: cfgs[1].update(seed=cfgs[0]["seed"]), "two of these runs have seed"),
+])
+def test_runs_resumed_together_must_differ_only_in_seed(change, error):
+    cfgs = [{**build_config("qmix", "pistonball", {}), "seed": i, "resume": f"run{i}"} for i in (1, 2)]
+    assert resumed_group(cfgs)["seeds"] == [1, 2]
+    change(cfgs)
+    with pytest.raises(ConfigError, match=error):
+        resumed_group(cfgs)
