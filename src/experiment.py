@@ -4,8 +4,8 @@
 The recipe's steps (``decomarl.sweep.recipe`` describes the file) run through the sweep's
 backends, in waves: a step that takes the run dirs of another (``"@<step>"``) runs once that one
 has ended. Every config is checked before the first run starts. The output folder (default
-``<local_results_path>/experiments/<name>``) then holds ``runs.json`` (each run: step, seed, grid
-point, run dir, status, log), ``summary.md`` (``decomarl.summarise``'s table per step) and the
+``<local_results_path>/experiments/<name>``) then holds ``runs.json`` (each run: step, seeds, grid
+point, run dirs, status, log), ``summary.md`` (``decomarl.summarise``'s table per step) and the
 recipe's plots (``decomarl.plot``). The runs that did not complete are listed with the one
 command that re-runs exactly those (``--only``; the other runs keep their entries in runs.json);
 the exit code is then 1.
@@ -31,7 +31,7 @@ from .sweep.backends import (
     report,
     validate_runs,
 )
-from .sweep.job import RunResult
+from .sweep.job import RunResult, run_seed
 from .sweep.recipe import Recipe, Step, load_recipe, resolve
 from .sweep.runs import RunSpec, SweepError, results_path, select
 
@@ -45,18 +45,21 @@ class Manifest:
         if keep and os.path.isfile(self.path):
             with open(self.path) as f:
                 self.entries = json.load(f)
+            for e in self.entries.values():  # written before runs could train several seeds
+                if "run_dirs" not in e:
+                    e["run_dirs"], e["seeds"] = [e["run_dir"]] if e.get("run_dir") else [], [e["seed"]]
 
     def record(self, step: str, r: RunResult) -> None:
-        self.entries[r.run.id] = {"step": step, "seed": r.run.seed, "point": list(r.run.point), "ok": r.ok,
-                                  "status": r.status if r.run_dir else None, "reason": r.reason,
-                                  "run_dir": r.run_dir, "log": r.log}
+        self.entries[r.run.id] = {"step": step, "seeds": list(r.run.seeds), "point": list(r.run.point), "ok": r.ok,
+                                  "status": r.status if r.run_dirs else None, "reason": r.reason,
+                                  "run_dirs": r.run_dirs, "log": r.log}
 
     def completed(self) -> dict[tuple[str, int], str | None]:
         """(step, seed) -> the run dir of its COMPLETED run."""
-        return {(e["step"], e["seed"]): e["run_dir"] for e in self.entries.values() if e["ok"]}
+        return {(e["step"], run_seed(d)): d for e in self.entries.values() if e["ok"] for d in e["run_dirs"]}
 
     def run_dirs(self, steps: list[str]) -> list[str]:
-        return [e["run_dir"] for e in self.entries.values() if e["step"] in steps and e["run_dir"]]
+        return [d for e in self.entries.values() if e["step"] in steps for d in e["run_dirs"]]
 
     def save(self) -> None:
         os.makedirs(os.path.dirname(self.path), exist_ok=True)
@@ -88,7 +91,7 @@ def run_waves(recipe: Recipe, wanted: set[str], backend: Any, manifest: Manifest
                     continue
                 resolved = resolve(run, step, manifest.completed())
                 if isinstance(resolved, str):
-                    r = RunResult(run, False, resolved, None, "")
+                    r = RunResult(run, False, resolved, [], "")
                     print(f"{run.describe()}: {resolved}", flush=True)
                     manifest.record(step.name, r)
                     results.append(r)
@@ -177,7 +180,7 @@ def main(argv: list[str] | None = None) -> int:
     add_backend_args(ap)
     args = ap.parse_args(own)
     try:
-        recipe = load_recipe(args.recipe, args.seeds, updates)
+        recipe = load_recipe(args.recipe, args.seeds, updates, seeds_per_job=args.seeds_per_job)
         all_runs = [run for step in recipe.steps for run in step.runs()]
         wanted = select(all_runs, args.only)
         results_root = results_path(recipe.steps[0].runs()[0].updates)

@@ -147,11 +147,12 @@ def make_experiment(alg: str, env: str, layers: dict[str, Any], body: Body = run
 
 
 def run_sacred(ex: Experiment, argv: list[str], normalise: Callable[[dict], dict] = dict,
-               capture: str | None = None) -> int:
+               capture: str | None = None, label: str = "") -> int:
     """Sacred's ``run_commandline`` with one-line errors: a ``RunError`` prints its message (the
     traceback is in run.json), an interrupt its signal; anything else is a bug and shows its traceback.
     ``normalise``: applied to the parsed ``with`` updates (``[a,b]`` lists, as the config check read them);
-    ``capture``: Sacred's capture mode for this run (default: ``SETTINGS.CAPTURE_MODE``)."""
+    ``capture``: Sacred's capture mode for this run (default: ``SETTINGS.CAPTURE_MODE``);
+    ``label``: put before those lines (``[seed 3] ``: which of a process's runs)."""
     argv = ensure_wellformed_argv(argv)
     short_usage, _, internal_usage = ex.get_usage()
     args = docopt(internal_usage, [str(a) for a in argv[1:]], default_help=False)
@@ -165,13 +166,13 @@ def run_sacred(ex: Experiment, argv: list[str], normalise: Callable[[dict], dict
         run = ex.run(args.get("COMMAND") or ex.default_command, config_updates, named_configs, info={},
                      meta_info={}, options=args)
     except RunError as e:
-        print(f"decomarl: error: {e}", file=sys.stderr)
+        print(f"decomarl: error: {label}{e}", file=sys.stderr)
         return 1
     except RunInterrupted as e:
-        print(f"decomarl: interrupted: {e}", file=sys.stderr)
+        print(f"decomarl: interrupted: {label}{e}", file=sys.stderr)
         return 128 + e.signum
     except KeyboardInterrupt:
-        print("decomarl: interrupted (second SIGINT): no checkpoint saved", file=sys.stderr)
+        print(f"decomarl: interrupted (second SIGINT): {label}no checkpoint saved", file=sys.stderr)
         return 130
     except SacredError as e:
         print(format_sacred_error(e, short_usage), file=sys.stderr)
@@ -242,7 +243,7 @@ def run_seeds(alg: str, env: str, layers: dict[str, Any], cfg: dict[str, Any], a
             ex.observers.extend(observers[s])
             updates = lambda u, s=s: {**command_line_values(alg, env, u), **own[s]}  # noqa: E731
             t = threading.Thread(target=lambda ex=ex, s=s, updates=updates: codes.__setitem__(
-                s, run_sacred(ex, argv, normalise=updates, capture="no")), name=f"seed {s}")
+                s, run_sacred(ex, argv, normalise=updates, capture="no", label=f"[seed {s}] ")), name=f"seed {s}")
             t.start()
             threads.append(t)
             hub.wait_for(s, t)  # run ids follow the seed order

@@ -12,6 +12,7 @@ import sys
 import textwrap
 from pathlib import Path
 
+import pytest
 from conftest import read_metrics, read_run, sacred_run_dirs
 
 pytest_plugins = ["servers"]  # the slurm_cluster fixture
@@ -71,36 +72,41 @@ def test_two_seeds_run_as_one_job_array(slurm_cluster, tmp_path):
     assert "all 2 runs COMPLETED" in proc.stdout
 
 
-def test_time_limit_requeues_and_continues_the_same_run(slurm_cluster, tmp_path):
+@pytest.mark.parametrize("per_job", [1, 2], ids=["one_seed_per_job", "two_seeds_per_job"])
+def test_time_limit_requeues_and_continues_the_same_run(per_job, slurm_cluster, tmp_path):
     """A 1-minute allocation, SIGUSR2 10 s before it: each run is stopped with a checkpoint,
-    requeued (SLURM_RESTART_COUNT goes up) and resumed in place until t_max; one run per seed."""
+    requeued (SLURM_RESTART_COUNT goes up) and resumed in place until t_max; one run per seed.
+    Two seeds per job: one process trains both, and each requeue resumes both together."""
     plugin = tmp_path / "plugins"
     plugin.mkdir()
     (plugin / "paced_env.py").write_text(PACED_ENV)
-    res, t_max = tmp_path / "res", 1500  # 75 s of training at 20 steps/s: more than one allocation
+    # 75 s of training at 20 steps/s (two seeds in one process: 10 steps/s each): more than one allocation
+    res, t_max, interval = tmp_path / "res", 1500 // per_job, 500 // per_job
     env = {**slurm_cluster.env, "PYTHONPATH": os.pathsep.join([str(plugin), os.environ.get("PYTHONPATH", "")])}
     proc = _sweep(["--config=qmix", "--env-config=pistonball", "--seeds", "1", "2", "--backend", "slurm",
-                   "--time", "1", "--signal-delay", "10", "--max-requeues", "6",
+                   "--time", "1", "--signal-delay", "10", "--max-requeues", "6", "--seeds-per-job", str(per_job),
                    "with", *TINY, "env=paced_pistonball", "plugins=paced_env", f"t_max={t_max}",
-                   "test_interval=500", "log_interval=500", "save_model_interval=100000",
+                   f"test_interval={interval}", f"log_interval={interval}", "save_model_interval=100000",
                    f"local_results_path={res}"], tmp_path, env, timeout=900)
     out = proc.stdout + proc.stderr
     assert proc.returncode == 0, out[-5000:]
     by_seed = {_config(r)["seed"]: r for r in sacred_run_dirs(str(res))}
     assert sorted(by_seed) == [1, 2] and len(sacred_run_dirs(str(res))) == 2  # one run record per seed
     for seed, run in sorted(by_seed.items()):
-        (log,) = (res / "sweeps").glob(f"*_s{seed}.log")
+        (log,) = (res / "sweeps").glob(f"*_s{seed}.log" if per_job == 1 else "*_s1-2.log")
         record = read_run(run)
         assert record["status"] == "COMPLETED"
         assert len(record["resumes"]) >= 1 and record["resumes"][0]["after_status"] == "INTERRUPTED"
         steps = read_metrics(run)["test_return_mean"]["steps"]
         assert steps[0] == 0 and steps[-1] >= t_max and steps == sorted(set(steps))  # the whole budget, once
-        assert all(b - a <= 500 + 125 for a, b in itertools.pairwise(steps))  # no test missing across a requeue
+        assert all(b - a <= interval + 125 for a, b in itertools.pairwise(steps))  # no test missing across a requeue
         text = log.read_text()
-        stopped = [int(t) for t in re.findall(r"decomarl: interrupted: stopped by SIGTERM at t_env (\d+)", text)]
+        label = "" if per_job == 1 else rf"\[seed {seed}\] "
+        stopped = [int(t) for t in re.findall(rf"decomarl: interrupted: {label}stopped by SIGTERM at t_env (\d+)", text)]
         restarts = re.findall(r"SLURM_RESTART_COUNT=(\d+)", text)
         assert len(stopped) == len(record["resumes"]) and restarts == [str(i) for i in range(len(restarts))]
-        assert f"resuming {run} in place" in text
+        assert f"resuming {run} in place" in text if per_job == 1 else \
+            f"resuming {by_seed[1]}, {by_seed[2]} in place" in text
         cout = Path(run, "cout.txt").read_text()
         resumed_at = [int(t) for t in re.findall(r"loaded checkpoint .* \(t_env (\d+)\)", cout)]
         assert resumed_at == stopped  # each allocation went on from where the last one stopped

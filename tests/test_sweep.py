@@ -12,6 +12,7 @@ import shutil
 import signal
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -41,16 +42,29 @@ def test_grid_times_seeds_is_the_cartesian_product_in_a_stable_order():
     runs = expand("jad3", "pistonball_continuous", ["t_max=500"], grid, [3, 1])
     assert len(runs) == 2 * 2 * 1 * 2
     assert [r.id for r in runs] == [str(i) for i in range(1, 9)]
-    assert [(r.point, r.seed) for r in runs[:3]] == [
-        (("actor_update=individual", "actor_groups=[[0],[1,2]]", "lr=1e-3"), 3),
-        (("actor_update=individual", "actor_groups=[[0],[1,2]]", "lr=1e-3"), 1),
-        (("actor_update=individual", "actor_groups=shared", "lr=1e-3"), 3)]
-    assert runs[-1].point == ("actor_update=joint", "actor_groups=shared", "lr=1e-3") and runs[-1].seed == 1
+    assert [(r.point, r.seeds) for r in runs[:3]] == [
+        (("actor_update=individual", "actor_groups=[[0],[1,2]]", "lr=1e-3"), (3,)),
+        (("actor_update=individual", "actor_groups=[[0],[1,2]]", "lr=1e-3"), (1,)),
+        (("actor_update=individual", "actor_groups=shared", "lr=1e-3"), (3,))]
+    assert runs[-1].point == ("actor_update=joint", "actor_groups=shared", "lr=1e-3") and runs[-1].seeds == (1,)
     assert runs[0].argv() == ["--config=jad3", "--env-config=pistonball_continuous", "with", "seed=3",
                               "use_tqdm=False", "t_max=500", "actor_update=individual", "actor_groups=[[0],[1,2]]",
                               "lr=1e-3"]
-    assert runs[0].argv(resume="/r/7")[-1] == "resume=/r/7"
-    assert len({r.point for r in runs}) == 4 and {r.seed for r in runs} == {1, 3}
+    assert runs[0].argv(resume=["/r/7"])[-1] == "resume=/r/7"
+    assert len({r.point for r in runs}) == 4 and {r.seeds for r in runs} == {(1,), (3,)}
+
+
+def test_seeds_per_job_packs_each_grid_points_seeds_into_runs_of_k():
+    runs = expand("jad3", "pistonball_continuous", ["t_max=500"], parse_grid(["lr=1e-3,5e-4"]), [1, 2, 3, 4, 5],
+                  seeds_per_job=2)
+    assert [(r.id, r.point, r.seeds) for r in runs] == [
+        ("1", ("lr=1e-3",), (1, 2)), ("2", ("lr=1e-3",), (3, 4)), ("3", ("lr=1e-3",), (5,)),
+        ("4", ("lr=5e-4",), (1, 2)), ("5", ("lr=5e-4",), (3, 4)), ("6", ("lr=5e-4",), (5,))]
+    assert runs[0].argv()[3:6] == ["seeds=[1,2]", "use_tqdm=False", "t_max=500"]
+    assert runs[2].argv()[3] == "seed=5"
+    assert runs[0].argv(resume=["/r/1", "/r/2"])[3:] == ["use_tqdm=False", "t_max=500", "lr=1e-3", "resume=[/r/1,/r/2]"]
+    assert runs[0].argv(seeds=(2,))[3] == "seed=2"
+    assert runs[0].describe() == "[1] jad3 on pistonball_continuous, seeds 1 2, lr=1e-3"
 
 
 @pytest.mark.parametrize("grid, updates, seeds, needle", [
@@ -59,6 +73,8 @@ def test_grid_times_seeds_is_the_cartesian_product_in_a_stable_order():
     (["lr=1", "lr=2"], [], [1], "--grid lr: given twice"),
     (["lr=1,2"], ["lr=3"], [1], "lr: set both in 'with' and in --grid"),
     ([], ["seed=3"], [1], "use --seeds"),
+    ([], ["seeds=[3,4]"], [1], "use --seeds"),
+    (["seeds=[1],[2]"], [], [1], "--grid seeds=...: use --seeds"),
     ([], [], [1, 1], "a seed is given twice"),
 ])
 def test_bad_grids_and_overrides_name_the_problem(grid, updates, seeds, needle):
@@ -128,12 +144,26 @@ def test_bad_input_is_one_line_before_any_run(tmp_path, capsys):
     ({"seeds": [1], "backend": {"slurm": {"time": 21600}},  # what YAML makes of an unquoted 6:00:00
       "steps": [{"name": "a", "config": "qmix", "env_config": "pistonball"}]},
      "backend.slurm.time: expected a string .quote a H:M:S time"),
+    ({"seeds": [1], "seeds_per_job": 0, "steps": [{"name": "a", "config": "qmix", "env_config": "pistonball"}]},
+     "seeds_per_job: expected an integer >= 1, got 0"),
 ])
 def test_bad_recipes_name_file_and_key(tmp_path, recipe, needle):
     path = tmp_path / "study.yaml"
     path.write_text(json.dumps(recipe))  # JSON is YAML
     with pytest.raises(SweepError, match=f"^{path}: .*{needle}"):
         load_recipe(str(path))
+
+
+def test_recipe_seeds_per_job_packs_the_steps_without_a_source(tmp_path):
+    path = tmp_path / "study.yaml"
+    path.write_text(json.dumps({"seeds": [1, 2, 3], "seeds_per_job": 2, "steps": [
+        {"name": "train", "config": "qmix", "env_config": "pistonball"},
+        {"name": "evaluate", "config": "qmix", "env_config": "pistonball",
+         "with": {"transfer_from": "@train", "evaluate": True}}]}))
+    train, evaluate = load_recipe(str(path)).steps
+    assert [r.seeds for r in train.runs()] == [(1, 2), (3,)]
+    assert [r.seeds for r in evaluate.runs()] == [(1,), (2,), (3,)]  # each run has its own source
+    assert [r.seeds for r in load_recipe(str(path), seeds_per_job=3).steps[0].runs()] == [(1, 2, 3)]
 
 
 def test_shipped_recipes_pass_the_config_check():
@@ -191,7 +221,8 @@ def test_a_failed_run_is_listed_with_the_command_that_reruns_exactly_it(tmp_path
 
 def test_a_recipe_step_starts_from_the_run_dirs_of_an_earlier_step(tmp_path):
     """Step ``evaluate`` (4 pistons) evaluates the agent weights of step ``train`` (3 pistons)
-    of the same seed; runs.json, summary.md and the figure are written to the output folder."""
+    of the same seed, also when train's seeds ran in one process (``--seeds-per-job 2``);
+    runs.json, summary.md and the figure are written to the output folder."""
     recipe = tmp_path / "study.yaml"
     recipe.write_text(json.dumps({
         "description": "a two-step study", "seeds": [1, 2], "t_max": 300,
@@ -203,21 +234,27 @@ def test_a_recipe_step_starts_from_the_run_dirs_of_an_earlier_step(tmp_path):
                   {"name": "evaluate", "config": "qmix", "env_config": "pistonball",
                    "with": {"env_args.n_pistons": 4, "transfer_from": "@train", "evaluate": True}}]}))
     res, out = tmp_path / "res", tmp_path / "study"
-    proc = _module("decomarl.experiment", [str(recipe), "--seeds", "1", "--out", str(out),
+    proc = _module("decomarl.experiment", [str(recipe), "--seeds", "1", "2", "--seeds-per-job", "2", "--out", str(out),
                                            "with", f"local_results_path={res}"], tmp_path)
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
     manifest = json.loads((out / "runs.json").read_text())
-    assert sorted(manifest) == ["evaluate/1", "train/1"] and all(e["status"] == "COMPLETED" for e in manifest.values())
-    train, evaluate = manifest["train/1"]["run_dir"], manifest["evaluate/1"]["run_dir"]
-    config = _config(evaluate)
-    assert config["transfer_from"] == train and config["env_args"]["n_pistons"] == 4 and config["evaluate"]
-    assert "transferred " in Path(evaluate, "cout.txt").read_text()
+    assert sorted(manifest) == ["evaluate/1", "evaluate/2", "train/1"]  # both seeds of train in one process
+    assert all(e["status"] == "COMPLETED" for e in manifest.values())
+    trains = manifest["train/1"]["run_dirs"]
+    assert manifest["train/1"]["seeds"] == [1, 2] and [_config(d)["seed"] for d in trains] == [1, 2]
+    for seed, train in zip((1, 2), trains):
+        (evaluate,) = manifest[f"evaluate/{seed}"]["run_dirs"]
+        config = _config(evaluate)
+        assert config["transfer_from"] == train and config["seed"] == seed  # the source of the same seed
+        assert config["env_args"]["n_pistons"] == 4 and config["evaluate"]
+        assert "transferred " in Path(evaluate, "cout.txt").read_text()
     summary = (out / "summary.md").read_text()
     assert "## train: qmix on pistonball" in summary and "## evaluate: qmix on pistonball" in summary
-    assert f"| {train} | 1 |" in summary and f"| {evaluate} | 1 |" in summary
+    assert f"| {trains[0]} | 1 |" in summary and f"| {trains[1]} | 2 |" in summary
+    assert f"| {manifest['evaluate/2']['run_dirs'][0]} | 2 |" in summary
     if "decomarl.plot is not installed" not in proc.stderr:
         assert (out / "test_return_mean.png").stat().st_size > 0, proc.stderr
-    assert "decomarl.experiment: all 2 runs COMPLETED" in proc.stdout
+    assert "decomarl.experiment: all 3 runs COMPLETED" in proc.stdout
 
 
 def _alive_with(tag: str) -> list[int]:
@@ -274,3 +311,66 @@ def test_only_takes_run_ids_and_step_names():
     assert [r.id for r in select(runs, ["facmac/1", "jad3/2", "facmac"])] == ["facmac/1", "jad3/2"]
     with pytest.raises(SweepError, match="--only td3: no such run or step"):
         select(runs, ["td3"])
+
+
+# ------------------------------------------------------------------ several seeds per job
+def _fake_run(root: Path, seed: int, status: str, checkpoint: bool) -> str:
+    run = root / str(seed)
+    (run / "models" / "100").mkdir(parents=True)
+    if checkpoint:
+        (run / "models" / "100" / "checkpoint.pt").write_bytes(b"")
+    (run / "config.json").write_text(json.dumps({"seed": seed}))
+    (run / "run.json").write_text(json.dumps({"status": status}))
+    return str(run)
+
+
+@pytest.mark.parametrize("runs, resume, fresh", [
+    ({}, [], (1, 2, 3)),
+    ({3: ("INTERRUPTED", True), 1: ("INTERRUPTED", True)}, [1, 3], (2,)),
+    ({1: ("COMPLETED", True), 2: ("INTERRUPTED", True), 3: ("INTERRUPTED", False)}, [2], (3,)),
+    ({1: ("COMPLETED", True), 2: ("COMPLETED", False), 3: ("COMPLETED", True)}, [], ()),
+])
+def test_a_job_started_again_resumes_the_runs_it_can_and_starts_the_others(runs, resume, fresh, tmp_path):
+    """A requeued job of seeds 1 2 3: runs with a checkpoint go on (together), COMPLETED ones are
+    not run again, the seeds without a run or a checkpoint start afresh (their dead dirs dropped)."""
+    from decomarl.sweep.job import RunJob
+    from decomarl.utils.run_dir_file import read_run_dirs, write_run_dirs
+    dirs = {s: _fake_run(tmp_path, s, *how) for s, how in runs.items()}
+    state = str(tmp_path / "state")
+    write_run_dirs(state, list(dirs.values()))
+    (run,) = expand("qmix", "pistonball", [], [], [1, 2, 3], seeds_per_job=3)
+    job = RunJob(run, str(tmp_path / "log"), state)
+    got_resume, got_fresh, done = job.previous_runs()
+    assert got_resume == [dirs[s] for s in resume] and got_fresh == fresh
+    assert done == [d for s, d in dirs.items() if runs[s][0] == "COMPLETED"]
+    assert sorted(read_run_dirs(state)) == sorted([*done, *got_resume])
+
+
+def test_a_packed_run_stopped_and_started_again_resumes_both_seeds_in_one_process(tmp_path):
+    """``--seeds-per-job 2``: one process trains seeds 1 and 2; stopped (as a requeue stops it), the
+    job started again resumes both run dirs together and they complete."""
+    from decomarl.sweep.job import RunFailed, RunJob
+    res = tmp_path / "res"
+    (run,) = expand("qmix", "pistonball", [*TINY, "t_max=1500", "save_model=True", "save_model_interval=200",
+                                           f"local_results_path={res}"], [], [1, 2], seeds_per_job=2)
+    job = RunJob(run, str(tmp_path / "log"), str(tmp_path / "state"), cwd=str(tmp_path))
+    first: list = []
+    thread = threading.Thread(target=lambda: first.append(pytest.raises(RunFailed, job)))
+    thread.start()
+    models = [res / "sacred" / "pistonball" / "qmix" / str(i) / "models" for i in (1, 2)]
+    deadline = time.time() + 300
+    while not all(m.is_dir() and any(m.iterdir()) for m in models):
+        assert thread.is_alive() and time.time() < deadline, Path(job.log).read_text()[-3000:]
+        time.sleep(0.5)
+    job.stop()
+    thread.join(timeout=120)
+    assert first and first[0].value.result.reason == f"exit {128 + signal.SIGTERM}, INTERRUPTED"
+    result = job()
+    dirs = sacred_run_dirs(str(res))
+    assert result.ok and result.run_dirs == dirs and len(dirs) == 2 and result.status == "COMPLETED"
+    log = Path(job.log).read_text()
+    assert f"resuming {dirs[0]}, {dirs[1]} in place" in log
+    assert [log.count(f"decomarl: interrupted: [seed {s}] stopped by SIGTERM") for s in (1, 2)] == [1, 1]
+    for d in dirs:
+        record = read_run(d)
+        assert record["status"] == "COMPLETED" and len(record["resumes"]) == 1

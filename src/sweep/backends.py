@@ -39,8 +39,12 @@ class Backend(Protocol):
 
 
 def add_backend_args(ap: argparse.ArgumentParser) -> None:
-    """``--backend`` and each backend's own flags (None when not given, so a recipe can fill them)."""
+    """``--backend``, ``--seeds-per-job`` and each backend's own flags (None when not given, so a
+    recipe can fill them)."""
     ap.add_argument("--backend", choices=list(FLAGS), default=None, help="where the runs go (default: local)")
+    ap.add_argument("--seeds-per-job", type=positive_int, default=None, metavar="K",
+                    help="train up to K seeds of a grid point in one process (seeds=[...], one run dir per seed; "
+                         "default 1)")
     g = ap.add_argument_group("--backend local")
     g.add_argument("--parallel", type=int, metavar="N", help="runs at once on this machine (default 1)")
     g = ap.add_argument_group("--backend slurm (a job array through submitit)")
@@ -61,6 +65,17 @@ def add_backend_args(ap: argparse.ArgumentParser) -> None:
     g.add_argument("--num-cpus-per-run", type=float, metavar="C", help="CPUs each run holds (default 1)")
     g.add_argument("--num-gpus-per-run", type=float, metavar="G",
                    help="GPUs each run holds, a fraction to share one (default none; runs need `with device=cuda`)")
+
+
+def positive_int(text: str) -> int:
+    """An argparse type: an integer >= 1."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be at least 1, got {value}")
+    return value
 
 
 def make_backend(args: argparse.Namespace, defaults: dict[str, Any] | None = None, results: str = "results",
@@ -126,8 +141,13 @@ def describe_result(r: RunResult) -> str:
     where = f" on {r.where}" if r.where else ""
     head = f"{r.run.describe()}: {r.reason if r.ok else 'FAILED (' + r.reason + ')'}"
     tail = f"after {r.seconds:.0f} s{where}" if r.seconds else where.strip()
-    place = f"run dir {r.run_dir}" if r.run_dir else "no run dir"
+    place = dirs_label(r.run_dirs)
     return ", ".join(p for p in (head, tail, place, f"log {r.log}") if p)
+
+
+def dirs_label(run_dirs: list[str]) -> str:
+    """``run dir <d>``, ``run dirs <d1> <d2>``, or ``no run dir``."""
+    return f"run dir{'s' * (len(run_dirs) > 1)} {' '.join(run_dirs)}" if run_dirs else "no run dir"
 
 
 def execute(runs: list[RunSpec], backend: Backend) -> tuple[list[RunResult], bool]:
@@ -137,7 +157,7 @@ def execute(runs: list[RunSpec], backend: Backend) -> tuple[list[RunResult], boo
     for run in runs:
         log_dir = os.path.join(results_path(run.updates), "sweeps")
         os.makedirs(log_dir, exist_ok=True)
-        log = log_path(log_dir, run.env_config, run.config, run.updates, run.seed)
+        log = log_path(log_dir, run.env_config, run.config, run.updates, run.seeds)
         open(log, "a").close()  # the name is taken now: runs that would share it get .1, .2, ...
         jobs.append(backend.job(run, log))
     results: list[RunResult] = []
@@ -195,7 +215,7 @@ def report(runs: list[RunSpec], results: list[RunResult], rerun: Callable[[list[
     print(f"{prog}: {len(bad)} of {len(runs)} runs did not complete:", flush=True)
     for run in bad:
         r = done.get(run.id)
-        parts = [r.reason, *([f"run dir {r.run_dir}"] if r.run_dir else []), *([f"log {r.log}"] if r.log else [])] \
+        parts = [r.reason, *([dirs_label(r.run_dirs)] if r.run_dirs else []), *([f"log {r.log}"] if r.log else [])] \
             if r else ["did not end"]
         print(f"  {run.describe()}: " + ", ".join(parts), flush=True)
     print("re-run exactly these:\n  " + shlex.join([sys.executable, *rerun([r.id for r in bad])]), flush=True)

@@ -4,7 +4,9 @@
 Every grid point × seed is an ordinary ``src/main.py`` run (its own Sacred run dir), through the
 backend the flags name: ``local`` (this machine, ``--parallel`` at once), ``slurm`` (one job array;
 time limits end in a checkpoint and a requeue that continues the same run) or ``ray`` (tasks
-on a running cluster). Every config is checked before any run starts. Console output of each run
+on a running cluster). ``--seeds-per-job K`` trains up to K of a grid point's seeds in one process
+(``seeds=[...]``: one run dir per seed, a requeued job resumes them together). Every config is
+checked before any run starts. Console output of each run
 goes to ``<local_results_path>/sweeps/<env>_<alg>[_<overrides>]_s<seed>.log`` (an existing log
 is never overwritten: ``.1``, ``.2`` ... are appended). At the end the runs that did not
 complete are listed with the one command that re-runs exactly those (``--only``); the exit code
@@ -44,7 +46,8 @@ def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     args, updates = parse(argv)
     try:
-        runs = expand(args.config, args.env_config, updates, parse_grid(args.grid), args.seeds)
+        runs = expand(args.config, args.env_config, updates, parse_grid(args.grid), args.seeds,
+                      seeds_per_job=args.seeds_per_job or 1)
         runs = select(runs, args.only)
         backend = make_backend(args, results=results_path(updates), job_name=f"{args.env_config}_{args.config}")
         validate_runs(runs, here=backend.name == "local")

@@ -1,11 +1,12 @@
 """One run of a sweep as a job: ``src/main.py`` in a subprocess, whatever runs the job.
 
-The child gets ``DECOMARL_RUN_DIR_FILE=<run_dir_file>`` and writes its run dir there when it
-starts. A job started again (a Slurm requeue after a time limit or a preemption) reads that file
-and continues the same run in place (``with resume=<run dir>``): one run record per run, however
-many allocations it takes. When the earlier attempt left no checkpoint it starts afresh, and
-when its run had already COMPLETED it is not run again. Lines starting ``decomarl.sweep:`` in
-the run's log (and on the job's stdout) say which of these happened.
+The child gets ``DECOMARL_RUN_DIR_FILE=<run_dir_file>`` and lists its run dir there when it
+starts (a run of several seeds: one line per seed's run dir). A job started again (a Slurm
+requeue after a time limit or a preemption) reads that file and continues each run in place
+(``with resume=<run dir>``, several: ``resume=[<dir>,...]`` in one process): one run record per
+seed, however many allocations it takes. A seed whose earlier run left no checkpoint starts
+afresh, and a run that had already COMPLETED is not run again. Lines starting ``decomarl.sweep:``
+in the run's log (and on the job's stdout) say which of these happened.
 """
 from __future__ import annotations
 
@@ -18,9 +19,8 @@ import time
 from dataclasses import dataclass, field
 from typing import Any
 
-from .runs import RunSpec
-
-RUN_DIR_FILE = "DECOMARL_RUN_DIR_FILE"  # read by src/main.py
+from ..utils.run_dir_file import RUN_DIR_FILE, read_run_dirs, write_run_dirs
+from .runs import RunSpec, seed_label
 
 
 @dataclass
@@ -30,15 +30,21 @@ class RunResult:
     run: RunSpec
     ok: bool
     reason: str  # "COMPLETED", "exit 1", "job ended without a result (...)", ...
-    run_dir: str | None
+    run_dirs: list[str]  # one per seed that got as far, in seed order
     log: str
     seconds: float = 0.0
     where: str = ""  # the node it ran on, where the backend knows
 
     @property
+    def run_dir(self) -> str | None:
+        """The run dir of a one-seed run (the first of several)."""
+        return self.run_dirs[0] if self.run_dirs else None
+
+    @property
     def status(self) -> str:
-        """The run record's status (COMPLETED, FAILED, INTERRUPTED, RUNNING) or ``no run dir``."""
-        return run_status(self.run_dir) or "no run dir"
+        """The run records' status (COMPLETED, FAILED, INTERRUPTED, RUNNING; several seeds: the
+        first that is not COMPLETED) or ``no run dir``."""
+        return runs_status(self.run_dirs) or "no run dir"
 
 
 class RunFailed(RuntimeError):
@@ -57,13 +63,25 @@ def run_status(run_dir: str | None) -> str | None:
         return None
 
 
-def read_run_dir(path: str) -> str | None:
-    """The run dir a run wrote to ``path`` (None before it got that far)."""
+def runs_status(run_dirs: list[str]) -> str | None:
+    """COMPLETED when every run is, else the first other status (None: no run dirs)."""
+    statuses = [run_status(d) or "no run dir" for d in run_dirs]
+    return next((st for st in statuses if st != "COMPLETED"), "COMPLETED") if statuses else None
+
+
+def run_seed(run_dir: str) -> int | None:
+    """The seed in a run dir's config.json (None when it is unreadable)."""
     try:
-        with open(path) as f:
-            return f.read().strip() or None
-    except OSError:
+        with open(os.path.join(run_dir, "config.json")) as f:
+            return int(json.load(f)["seed"])
+    except (OSError, ValueError, KeyError, TypeError):
         return None
+
+
+def seed_ordered(run_dirs: list[str], seeds: tuple[int, ...]) -> list[str]:
+    """``run_dirs`` in the order of ``seeds`` (a dir whose seed is unknown last)."""
+    rank = {s: i for i, s in enumerate(seeds)}
+    return sorted(run_dirs, key=lambda d: rank.get(run_seed(d), len(seeds)))
 
 
 def has_checkpoint(run_dir: str) -> bool:
@@ -117,32 +135,53 @@ class RunJob:
         array = f" (array {os.environ.get('SLURM_ARRAY_JOB_ID')}_{task})" if task else ""
         return f"Slurm job {job}{array}, SLURM_RESTART_COUNT={os.environ.get('SLURM_RESTART_COUNT', '0')}"
 
-    def previous_run(self) -> tuple[str | None, bool]:
-        """-> (the run dir to resume or None, whether that run already COMPLETED)."""
-        run_dir = read_run_dir(self.run_dir_file)
-        if run_dir is None:
+    def previous_runs(self) -> tuple[list[str], tuple[int, ...], list[str]]:
+        """-> (the run dirs to resume, the seeds to start afresh, the run dirs already COMPLETED)."""
+        recorded = read_run_dirs(self.run_dir_file)
+        if not recorded:
             if self.attempts > 1 or int(os.environ.get("SLURM_RESTART_COUNT", "0") or 0) > 0:
                 self.note("the previous attempt wrote no run dir: starting a fresh run")
-            return None, False
-        if run_status(run_dir) == "COMPLETED":
-            self.note(f"run {run_dir} already COMPLETED: not run again")
-            return run_dir, True
-        if not has_checkpoint(run_dir):
-            self.note(f"run {run_dir} of the previous attempt has no checkpoint: starting a fresh run")
-            return None, False
-        return run_dir, False
+            return [], self.run.seeds, []
+        resume, done, seen = [], [], set()
+        for run_dir in seed_ordered(recorded, self.run.seeds):
+            seed = run_seed(run_dir)
+            if run_status(run_dir) == "COMPLETED":
+                self.note(f"run {run_dir} already COMPLETED: not run again")
+                done.append(run_dir)
+            elif has_checkpoint(run_dir):
+                resume.append(run_dir)
+            else:
+                self.note(f"run {run_dir} of the previous attempt has no checkpoint: starting a fresh run")
+                continue
+            seen.add(seed)
+        write_run_dirs(self.run_dir_file, [*done, *resume])  # a seed started afresh adds its new dir
+        return resume, tuple(s for s in self.run.seeds if s not in seen), done
 
     def __call__(self) -> RunResult:
         self.attempts += 1
         self.started = self.started or time.time()
         where = self._where()
         self.note(f"{self.run.describe()}: attempt {self.attempts}" + (f", {where}" if where else ""))
-        resume, done = self.previous_run()
-        if done:
-            return RunResult(self.run, True, "COMPLETED", resume, self.log, time.time() - self.started, where)
+        resume, fresh, done = self.previous_runs()
+        calls = [self.run.argv(resume=resume)] if resume else []
         if resume:
-            self.note(f"resuming {resume} in place")
-        cmd = [sys.executable, main_script(), *self.run.argv(resume)]
+            self.note(f"resuming {', '.join(resume)} in place")
+        if fresh and (done or resume):
+            self.note(f"{seed_label(fresh)}: starting afresh")
+        calls += [self.run.argv(seeds=fresh)] if fresh else []
+        rc = next((rc for rc in (self.call(argv) for argv in calls) if rc != 0), 0)  # stops at the first failure
+        run_dirs = seed_ordered(read_run_dirs(self.run_dir_file), self.run.seeds)
+        status = runs_status(run_dirs)
+        reason = "COMPLETED" if rc == 0 else f"exit {rc}" + (f", {status}" if status else "")
+        result = RunResult(self.run, rc == 0, reason, run_dirs, self.log, time.time() - self.started, where)
+        self.note(f"{self.run.describe()}: {result.reason}")
+        if not result.ok:
+            raise RunFailed(result)
+        return result
+
+    def call(self, argv: list[str]) -> int:
+        """``src/main.py *argv`` as the child; -> its exit code."""
+        cmd = [sys.executable, main_script(), *argv]
         env = {**os.environ, RUN_DIR_FILE: self.run_dir_file}
         with open(self.log, "a") as log:
             self.proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, env=env,
@@ -156,14 +195,7 @@ class RunJob:
                 raise
         rc = self.proc.returncode
         self.proc = None
-        run_dir = read_run_dir(self.run_dir_file)
-        status = run_status(run_dir)
-        reason = "COMPLETED" if rc == 0 else f"exit {rc}" + (f", {status}" if status else "")
-        result = RunResult(self.run, rc == 0, reason, run_dir, self.log, time.time() - self.started, where)
-        self.note(f"{self.run.describe()}: {result.reason}")
-        if not result.ok:
-            raise RunFailed(result)
-        return result
+        return rc
 
     def stop(self) -> None:
         """SIGTERM to the run (it saves a checkpoint and exits INTERRUPTED), then wait for it.
@@ -187,7 +219,8 @@ class RunJob:
 
 def failed_result(job: RunJob, reason: str, where: str = "") -> RunResult:
     """A failure the job could not report itself (it died, or its scheduler ended it)."""
-    return RunResult(job.run, False, reason, read_run_dir(job.run_dir_file), job.log, 0.0, where)
+    return RunResult(job.run, False, reason, seed_ordered(read_run_dirs(job.run_dir_file), job.run.seeds), job.log,
+                     0.0, where)
 
 
 def outcome(job: RunJob, call: Any) -> RunResult:

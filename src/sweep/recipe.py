@@ -4,6 +4,7 @@
 
     description: what the study compares
     seeds: [1, 2, 3, 4, 5]         # every step's seeds (--seeds replaces them)
+    seeds_per_job: 5               # optional: up to 5 seeds per process (--seeds-per-job replaces it)
     t_max: 100000                  # every step's budget (a step's own t_max replaces it)
     with: {test_interval: 5000}    # overrides for every run
     backend:                       # defaults under the command line's flags
@@ -23,7 +24,8 @@
         with: {env_args.n_pistons: 100, evaluate: true, transfer_from: "@qmix_15"}
 
 A value ``"@<step>"`` stands for the run dir of that earlier step's run with the same seed; the
-step then runs after that one ends (and a run whose source did not complete is not started).
+step then runs after that one ends (and a run whose source did not complete is not started); its
+runs take one seed each whatever ``seeds_per_job`` says, as each has its own source.
 Overrides are ``key: value`` with dotted keys or nested mappings (``env_args: {n_pistons: 100}``).
 """
 from __future__ import annotations
@@ -38,7 +40,7 @@ import yaml
 from .backends import FLAGS, check_option
 from .runs import RunSpec, SweepError, expand
 
-TOP = {"description", "seeds", "t_max", "with", "backend", "summary", "plots", "steps"}
+TOP = {"description", "seeds", "seeds_per_job", "t_max", "with", "backend", "summary", "plots", "steps"}
 STEP = {"name", "config", "env_config", "with", "grid", "t_max", "seeds"}
 SUMMARY = {"group_by", "threshold"}
 PLOT = {"metric", "group_by", "steps", "name"}
@@ -53,11 +55,13 @@ class Step:
     grid: list[tuple[str, list[str]]]
     seeds: list[int]
     refs: dict[str, str] = field(default_factory=dict)  # key -> the step whose run dir it takes
+    seeds_per_job: int = 1
 
     def runs(self) -> list[RunSpec]:
         """This step's runs; a referring key holds ``@<step>`` until ``resolve``."""
         fixed = [f"{k}={v}" for k, v in self.updates.items()]
-        return expand(self.config, self.env_config, fixed, self.grid, self.seeds, prefix=f"{self.name}/")
+        return expand(self.config, self.env_config, fixed, self.grid, self.seeds, prefix=f"{self.name}/",
+                      seeds_per_job=1 if self.refs else self.seeds_per_job)
 
 
 @dataclass
@@ -124,8 +128,10 @@ def _seeds(where: str, seeds: Any) -> list[int]:
     return seeds
 
 
-def load_recipe(path: str, seeds: list[int] | None = None, cli_updates: list[str] = ()) -> Recipe:
-    """Read and check a recipe; ``seeds`` / ``cli_updates`` (``key=value``) from the command line win."""
+def load_recipe(path: str, seeds: list[int] | None = None, cli_updates: list[str] = (),
+                seeds_per_job: int | None = None) -> Recipe:
+    """Read and check a recipe; ``seeds`` / ``cli_updates`` (``key=value``) / ``seeds_per_job``
+    from the command line win."""
     try:
         with open(path) as f:
             raw = yaml.safe_load(f)
@@ -142,9 +148,12 @@ def load_recipe(path: str, seeds: list[int] | None = None, cli_updates: list[str
         cli[key] = value
     if not isinstance(raw.get("steps"), list) or not raw["steps"]:
         raise SweepError(f"{path}: steps: expected a list of steps")
+    per_job = raw.get("seeds_per_job", 1) if seeds_per_job is None else seeds_per_job
+    if isinstance(per_job, bool) or not isinstance(per_job, int) or per_job < 1:
+        raise SweepError(f"{path}: seeds_per_job: expected an integer >= 1, got {per_job!r}")
     steps: list[Step] = []
     for i, s in enumerate(raw["steps"]):
-        steps.append(_step(f"{path}: steps[{i}]", s, raw, steps, cli, seeds, path))
+        steps.append(replace(_step(f"{path}: steps[{i}]", s, raw, steps, cli, seeds, path), seeds_per_job=per_job))
     backend = _keys(f"{path}: backend", raw.get("backend") or {}, set(FLAGS))
     for name, opts in backend.items():
         for key, value in _keys(f"{path}: backend.{name}", opts or {}, set(FLAGS[name])).items():
@@ -214,8 +223,8 @@ def resolve(run: RunSpec, step: Step, run_dirs: dict[tuple[str, int], str | None
     reason it cannot start (``run_dirs``: (step, seed) -> run dir of a COMPLETED run, or None)."""
     fixed = list(run.fixed)
     for key, ref in step.refs.items():
-        source = run_dirs.get((ref, run.seed))
+        source = run_dirs.get((ref, run.seeds[0]))
         if not source:
-            return f"not started: its source run ({ref}, seed {run.seed}) did not complete"
+            return f"not started: its source run ({ref}, seed {run.seeds[0]}) did not complete"
         fixed = [f"{key}={source}" if u == f"{key}=@{ref}" else u for u in fixed]
     return replace(run, fixed=tuple(fixed))

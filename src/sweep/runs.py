@@ -3,7 +3,9 @@
 A grid ``--grid actor_update=individual,joint --grid lr=1e-3,5e-4`` is the cartesian product of
 its values (commas inside brackets belong to the value: ``actor_groups=[[0],[1,2]],shared``);
 each point runs once per seed. Runs are numbered 1, 2, ... in that order (grid points outer,
-seeds inner), so ``--only 3 7`` names the same runs again.
+seeds inner), so ``--only 3 7`` names the same runs again. With ``seeds_per_job`` K > 1 a run is
+one process training up to K seeds of a grid point together (``seeds=[...]``: still one Sacred
+run dir per seed), and the runs are numbered per process.
 """
 from __future__ import annotations
 
@@ -22,12 +24,13 @@ class SweepError(ConfigError):
 
 @dataclass(frozen=True)
 class RunSpec:
-    """One run: ``src/main.py --config=<config> --env-config=<env_config> with seed=<seed> <updates>``."""
+    """One run: ``src/main.py --config=<config> --env-config=<env_config> with seed=<seed> <updates>``
+    (several seeds: ``seeds=[...]``, one process training them together)."""
 
     id: str
     config: str
     env_config: str
-    seed: int
+    seeds: tuple[int, ...]
     fixed: tuple[str, ...] = ()  # key=value overrides shared by the sweep's runs
     point: tuple[str, ...] = ()  # key=value of this run's grid point
 
@@ -35,16 +38,25 @@ class RunSpec:
     def updates(self) -> tuple[str, ...]:
         return (*self.fixed, *self.point)
 
-    def argv(self, resume: str | None = None) -> list[str]:
-        """``src/main.py``'s arguments (``resume``: continue that run dir in place)."""
-        extra = [f"resume={resume}"] if resume else []
-        return [f"--config={self.config}", f"--env-config={self.env_config}", "with", f"seed={self.seed}",
-                "use_tqdm=False", *self.updates, *extra]
+    def argv(self, resume: list[str] | tuple[str, ...] = (), seeds: tuple[int, ...] | None = None) -> list[str]:
+        """``src/main.py``'s arguments: a fresh start of ``seeds`` (default: all of this run's), or
+        ``resume``: continue those run dirs in place (several: together in one process)."""
+        seeds = self.seeds if seeds is None else seeds
+        if len(resume) > 1:
+            return [f"--config={self.config}", f"--env-config={self.env_config}", "with", "use_tqdm=False",
+                    *self.updates, f"resume=[{','.join(resume)}]"]
+        seed = f"seed={seeds[0]}" if len(seeds) == 1 else f"seeds=[{','.join(map(str, seeds))}]"
+        return [f"--config={self.config}", f"--env-config={self.env_config}", "with", seed,
+                "use_tqdm=False", *self.updates, *(f"resume={d}" for d in resume)]
 
     def describe(self) -> str:
         """``[3] jad3 on pistonball_continuous, seed 2, actor_update=joint``: what tells it from the others."""
-        return f"[{self.id}] {self.config} on {self.env_config}, seed {self.seed}" + \
+        return f"[{self.id}] {self.config} on {self.env_config}, {seed_label(self.seeds)}" + \
             (", " + " ".join(self.point) if self.point else "")
+
+
+def seed_label(seeds: tuple[int, ...]) -> str:
+    return f"seed {seeds[0]}" if len(seeds) == 1 else f"seeds {' '.join(map(str, seeds))}"
 
 
 def split_values(text: str) -> list[str]:
@@ -85,24 +97,27 @@ def check_updates(updates: list[str], grid: list[tuple[str, list[str]]]) -> None
         key, sep, _ = u.partition("=")
         if not sep or not key:
             raise SweepError(f"'{u}': expected key=value after 'with'")
-        if key == "seed":
-            raise SweepError("with seed=...: the sweep sets each run's seed; use --seeds")
+        if key in ("seed", "seeds"):
+            raise SweepError(f"with {key}=...: the sweep sets each run's seed; use --seeds (and --seeds-per-job "
+                             f"to train several in one process)")
         if key in grid_keys:
             raise SweepError(f"{key}: set both in 'with' and in --grid; keep one")
-    if "seed" in grid_keys:
-        raise SweepError("--grid seed=...: use --seeds")
+    if grid_keys & {"seed", "seeds"}:
+        raise SweepError(f"--grid {min(grid_keys & {'seed', 'seeds'})}=...: use --seeds")
 
 
 def expand(config: str, env_config: str, updates: list[str], grid: list[tuple[str, list[str]]],
-           seeds: list[int], prefix: str = "") -> list[RunSpec]:
-    """Every grid point × seed as a ``RunSpec``, numbered ``<prefix>1``, ``<prefix>2``, ..."""
+           seeds: list[int], prefix: str = "", seeds_per_job: int = 1) -> list[RunSpec]:
+    """Every grid point × seed as a ``RunSpec``, numbered ``<prefix>1``, ``<prefix>2``, ...;
+    ``seeds_per_job`` K: each point's seeds in runs of up to K seeds each."""
     check_updates(updates, grid)
     if len(set(seeds)) != len(seeds):
         raise SweepError(f"--seeds {' '.join(map(str, seeds))}: a seed is given twice")
+    chunks = [tuple(seeds[i:i + seeds_per_job]) for i in range(0, len(seeds), seeds_per_job)]
     points = itertools.product(*[[f"{k}={v}" for v in values] for k, values in grid])
-    combos = [(point, seed) for point in points for seed in seeds]
-    return [RunSpec(f"{prefix}{i}", config, env_config, seed, tuple(updates), point)
-            for i, (point, seed) in enumerate(combos, start=1)]
+    combos = [(point, chunk) for point in points for chunk in chunks]
+    return [RunSpec(f"{prefix}{i}", config, env_config, chunk, tuple(updates), point)
+            for i, (point, chunk) in enumerate(combos, start=1)]
 
 
 def select(runs: list[RunSpec], only: list[str] | None) -> list[RunSpec]:
@@ -129,13 +144,13 @@ def results_path(updates: list[str] | tuple[str, ...]) -> str:
 MAX_TAG = 160
 
 
-def log_path(log_dir: str, env: str, alg: str, updates: list[str] | tuple[str, ...], seed: int) -> str:
-    """A log file name that says which run it is and does not exist yet."""
+def log_path(log_dir: str, env: str, alg: str, updates: list[str] | tuple[str, ...], seeds: tuple[int, ...]) -> str:
+    """A log file name that says which run it is (``_s3``, ``_s1-2-3``) and does not exist yet."""
     tag = "".join("_" + re.sub(r"[^A-Za-z0-9._=,-]+", "-", u) for u in updates
                   if not u.startswith("local_results_path="))
     if len(tag) > MAX_TAG:  # a file name has 255 bytes at most: keep the start and a hash of the whole
         tag = tag[:MAX_TAG - 9] + "_" + hashlib.sha1(tag.encode()).hexdigest()[:8]
-    base = os.path.join(log_dir, f"{env}_{alg}{tag}_s{seed}.log")
+    base = os.path.join(log_dir, f"{env}_{alg}{tag}_s{'-'.join(map(str, seeds))}.log")
     path, n = base, 0
     while os.path.exists(path):
         n += 1
