@@ -100,9 +100,11 @@ def test_read_json_retries_until_the_writer_finishes(tmp_path, monkeypatch):
 def test_sweep_log_names_say_the_overrides_and_never_overwrite(tmp_path):
     from decomarl.sweep import log_path
 
-    a = log_path(str(tmp_path), "pistonball_continuous", "jad3", ["actor_update=joint", "local_results_path=x"], 1)
+    a = log_path(str(tmp_path), "pistonball_continuous", "jad3", ["actor_update=joint", "local_results_path=x"], (1,))
     assert os.path.basename(a) == "pistonball_continuous_jad3_actor_update=joint_s1.log"
-    assert os.path.basename(log_path(str(tmp_path), "pistonball_continuous", "jad3", [], 1)) == \
+    assert os.path.basename(log_path(str(tmp_path), "pistonball_continuous", "jad3", [], (1,))) == \
         "pistonball_continuous_jad3_s1.log"
+    assert os.path.basename(log_path(str(tmp_path), "pistonball_continuous", "jad3", [], (1, 2, 3))) == \
+        "pistonball_continuous_jad3_s1-2-3.log"
     open(a, "w").close()
-    assert log_path(str(tmp_path), "pistonball_continuous", "jad3", ["actor_update=joint"], 1) == a + ".1"
+    assert log_path(str(tmp_path), "pistonball_continuous", "jad3", ["actor_update=joint"], (1,)) == a + ".1"
