@@ -2,7 +2,8 @@
 included, so the run goes on exactly as it started, whatever the YAML defaults are today.
 
 The command line may change only what does not touch the maths (``MAY_CHANGE``: where and how
-the run is recorded and tested, its length, its threads, its device); any other key it sets must equal the
+the run is recorded and tested, its length, its threads, its device; a new ``t_max`` leaves the
+σ decay over the old one, which ``sigma_anneal_time: 0`` means); any other key it sets must equal the
 run's own value, else a one-line ``ConfigError`` names the key. Keys added to the framework since
 the run started take today's defaults (the caller is told which) unless the command line sets them.
 """
@@ -52,6 +53,8 @@ def resumed_config(alg: str, env: str, run_dir: str,
                               f"{saved.get(key)!r} (config.json); a resumed run keeps its config")
     # the command line may also set keys added since the run started (e.g. to keep its old behaviour)
     merged = {**saved, **{k: v for k, v in cli.items() if k in MAY_CHANGE or not _covered(k, saved)}}
+    if merged.get("t_max") != saved.get("t_max") and saved.get("sigma_anneal_time") == 0:
+        merged["sigma_anneal_time"] = saved["t_max"]  # σ went on decaying over the run's own t_max
     cfg = build_config(alg, env, merged)
     return cfg, sorted(k for k in flatten(cfg) if not _covered(k, merged))
 

@@ -156,3 +156,23 @@ def test_resume_refuses_a_changed_setting_and_names_new_keys(tmp_path):
         with pytest.raises(ConfigError, match=f"{next(iter(bad))}=.* differs from the run's own") as e:
             resumed_config("qmix", "pistonball", str(run), {"resume": str(run), **bad})
         assert "\n" not in str(e.value)
+
+
+@pytest.mark.parametrize("anneal", [0, 20000])
+def test_a_new_t_max_on_resume_keeps_the_sigma_decay_of_the_run(anneal, tmp_path):
+    """``sigma_anneal_time: 0`` decays σ over t_max: a run resumed with another t_max (longer or
+    shorter) goes on decaying over its own, so its σ at every step is the uninterrupted run's."""
+    from decomarl.config_loader import build_config
+    from decomarl.config_view import FrozenConfig
+    from decomarl.resume_config import resumed_config
+    from decomarl.utils.schedules import sigma_schedule
+    saved = build_config("jad3", "pistonball_continuous", {"seed": 3, "t_max": 100000, "sigma_anneal_time": anneal})
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / "config.json").write_text(json.dumps(saved))
+    before = sigma_schedule(0.2, 0.05, FrozenConfig(saved))
+    for t_max in (30000, 200000):
+        cfg, _ = resumed_config("jad3", "pistonball_continuous", str(run), {"resume": str(run), "t_max": t_max})
+        after = sigma_schedule(0.2, 0.05, FrozenConfig(cfg))
+        assert cfg["t_max"] == t_max and cfg["sigma_anneal_time"] == (anneal or 100000)
+        assert [after(t) for t in range(0, 200001, 5000)] == [before(t) for t in range(0, 200001, 5000)]
