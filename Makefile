@@ -21,7 +21,7 @@ run: install
 	$(PY) src/main.py --config=$(ALG) --env-config=$(ENV) $(if $(ARGS),with $(ARGS),)
 
 test: install
-	$(PY) -m pytest tests
+	$(PY) -m pytest tests --durations=25
 
 bench: install
 	$(PY) bench/pistonball_env.py
