@@ -87,10 +87,10 @@ def prepare(argv: list[str], here: bool = True) -> tuple[str, str, dict[str, Any
         if added:
             console_logger().warning("resume: keys added since this run started take today's defaults: "
                                      + ", ".join(f"{k}={v!r}" for k, v in flatten(member).items() if k in added))
-    load_components(members[0].get("plugins") or [])
+    cfg = members[0] if len(members) == 1 else resumed_group(members)  # before the envs are built
+    load_components(cfg.get("plugins") or [])
     for member in members:
         validate(member, alg_name=alg, here=here)
-    cfg = members[0] if len(members) == 1 else resumed_group(members)
     return alg, env, load_layers(alg, env), rest, cfg
 
 
