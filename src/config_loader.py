@@ -170,7 +170,8 @@ SEED = KeySpec("seed", "int", range=Range(0, 2 ** 32 - 1, False, False), doc="Sa
 def command_line_values(alg: str, env: str, overrides: Mapping[str, Any]) -> dict[str, Any]:
     """Overrides (flat dotted keys or nested) with what Sacred's parser leaves as strings read as the
     key's type says: a ``strs`` value written ``[a,b]`` becomes ``["a", "b"]``, a ``bool`` written
-    ``true`` / ``false`` (any case) becomes True / False."""
+    ``true`` / ``false`` (any case) becomes True / False, and YAML's ``null`` / ``~`` (any case)
+    becomes None for a nullable key that is not a string (``with test_seed=null``)."""
     sch = schema(alg, env)
 
     def fix(key: str, v: Any) -> Any:
@@ -183,6 +184,8 @@ def command_line_values(alg: str, env: str, overrides: Mapping[str, Any]) -> dic
             return [x.strip().strip("'\"") for x in v[1:-1].split(",") if x.strip()]
         if spec.type == "bool" and v.lower() in ("true", "false"):
             return v.lower() == "true"
+        if spec.nullable and spec.type != "str" and not spec.choices and v.lower() in ("null", "~"):
+            return None
         return v
 
     return {k: fix(k, v) for k, v in overrides.items()}

@@ -140,3 +140,8 @@ def test_command_line_lists_and_bools_get_their_types():
     assert command_line_values("qmix", "pistonball", {"use_tqdm": "false", "env_args": {"random_drop": "True"},
                                                       "env_args.random_rotate": "false"}) == \
         {"use_tqdm": False, "env_args": {"random_drop": True}, "env_args.random_rotate": False}
+    # YAML's null for a nullable key that is not a string; a string key keeps the word
+    assert command_line_values("qmix", "pistonball", {"test_seed": "null", "test_env_args": "~",
+                                                      "sql_url": "null"}) == \
+        {"test_seed": None, "test_env_args": None, "sql_url": "null"}
+    assert build_config("qmix", "pistonball", {"test_seed": "Null"})["test_seed"] is None
