@@ -174,7 +174,7 @@ def test_shipped_recipes_pass_the_config_check():
     paths = sorted(glob.glob(os.path.join(ROOT, "experiments", "*.yaml")))
     names = {os.path.basename(p) for p in paths}
     assert {"pistonball_discrete.yaml", "pistonball_continuous.yaml", "swimmer_2x2.yaml", "swimmer_10x2.yaml",
-            "transfer_15_to_100.yaml"} <= names
+            "swimmer_10x2_from_2x2.yaml", "transfer_15_to_100.yaml"} <= names
     for path in paths:
         recipe = load_recipe(path)
         check_recipe(recipe)
@@ -185,6 +185,9 @@ def test_shipped_recipes_pass_the_config_check():
     assert len(joint) == 5 and all({"actor_update=joint", "target_noise_clip=0.5"} <= set(r.updates) for r in joint)
     transfer = load_recipe(os.path.join(ROOT, "experiments", "transfer_15_to_100.yaml"))
     assert [[s.name for s in wave] for wave in transfer.levels()] == [["qmix_15"], ["evaluate_100", "finetune_100"]]
+    swimmer = load_recipe(os.path.join(ROOT, "experiments", "swimmer_10x2_from_2x2.yaml"))
+    assert [[s.name for s in wave] for wave in swimmer.levels()] == [["jad3_2x2", "scratch_10x2"], ["finetune_10x2"]]
+    assert swimmer.step("finetune_10x2").refs  # each seed fine-tunes from its own 2x2 run
 
 
 # ------------------------------------------------------------------------------------ runs
