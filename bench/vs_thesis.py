@@ -1,7 +1,8 @@
-"""JAD3 on continuous 15-piston Pistonball: DecoMARL against the thesis author's own code.
+"""JAD3 and FACMAC, DecoMARL against the thesis author's own code: continuous 15-piston Pistonball
+and ManyAgent Swimmer 2x2 / 10x2.
 
-    .venv/bin/python bench/vs_thesis.py env       [--peer-src DIR] [--episodes 8]
-    .venv/bin/python bench/vs_thesis.py update    [--peer-src DIR] [--updates 12] [--perturb-noise 1.0] [--dtype float64]
+    .venv/bin/python bench/vs_thesis.py env       [--peer-src DIR] [--setup pistonball|swimmer_2x2|swimmer_10x2] [--episodes 8]
+    .venv/bin/python bench/vs_thesis.py update    [--peer-src DIR] [--setup NAME ...] [--updates K] [--perturb-noise 1.0] [--dtype float64]
     .venv/bin/python bench/vs_thesis.py train     [--peer-src DIR] --seeds 0 1 2 --t-max 30000 --out DIR
     .venv/bin/python bench/vs_thesis.py summarise DIR...
 
@@ -11,24 +12,53 @@ which is then archived) or else cloned into ``--workdir``. Its ``src/`` is copie
 ``--workdir``/peer/src, or for ``train`` into ``--out``/peer_src) and the copy gets the minimal textual
 patches in PATCHES, each printed when applied, all for newer libraries (PettingZoo 1.28, numpy 2, no
 old ``gym``): no learner, controller, module, buffer or runner code is touched, and the env only gets a
-renamed import, the new reset return and one type conversion of a piston's new height. Its run configuration is its saved ``configs/pistonball_continuous/jad3/jad3_Q_a_config.json``
-(PEER_CONFIG); ours is ``--config=jad3 --env-config=pistonball_continuous``.
+renamed import, the new reset return and one type conversion of a piston's new height. The MuJoCo
+setups add MUJOCO_PATCHES: Gymnasium 1.x for gym 0.26 in the imports of its MaMuJoCo copy, the
+wrapped env's ``data`` read from ``unwrapped_env``, and its Swimmer XML's ``option collision="predefined"``
+(which MuJoCo 3+ rejects; with no contact pairs it meant no contacts) as ``flag contact="disable"``.
+Pistonball's run configuration is its saved ``configs/pistonball_continuous/jad3/jad3_Q_a_config.json``
+(PEER_CONFIG); ours is ``--config=jad3 --env-config=pistonball_continuous``. The setups of ``update``
+(SETUPS; ``env --setup`` takes their envs):
 
-env        The thesis's env as its runner builds it (``envs.REGISTRY[env](**env_args)``: its wrapper,
-           PettingZoo 1.28's parallel conversion, its copy of pistonball) and our ``PistonballEnv`` from
-           our config's env_args, reset with the same seed and stepped with the same actions: uniform
-           random ones, and a scripted slope (pistons right of the ball up, the others down, read from
+  pistonball            jad3_Q_a_config.json                       against jad3 x pistonball_continuous
+  swimmer_2x2_jad3      manyagent_swimmer_2x2/jad3/independent_critics/jad3_Q_a_no_ids_indep_critifcs_config.json
+                                                                   against jad3 x swimmer
+  swimmer_2x2_facmac    manyagent_swimmer_2x2/facmac_config.json   against facmac x swimmer with target_tau=0.005
+  swimmer_10x2_jad3     manyagent_swimmer_10x2/jad3/two_actors_and_critics/jad3_Q_a_two_actors_and_critics_config.json
+                                                                   against jad3 x swimmer_10x2
+  swimmer_10x2_facmac   manyagent_swimmer_10x2/facmac_config.json  against facmac x swimmer_10x2 with target_tau=0.005
+
+Keys a saved Swimmer file lacks (the 2x2 files, written by an earlier code) come from the code's
+own config/default.yaml and config/algs/<name>.yaml, as its main.py merges them; FACMAC 10x2's
+``scenario: Manyagent_Swimmer``, a name its code rejects, is read as ``manyagent_swimmer``. Both are
+printed. FACMAC's ``target_tau`` is the saved 0.005 for the check (our recipe's 0.001 is a control).
+
+env        The thesis's env as its runner builds it (``envs.REGISTRY[env](**env_args)``) and ours from our
+           config's env_args, reset with the same seed and stepped with the same actions. Pistonball: its
+           wrapper, PettingZoo 1.28's parallel conversion, its copy of pistonball, against our
+           ``PistonballEnv``; uniform
+           random actions, and a scripted slope (pistons right of the ball up, the others down, read from
            our state) that rolls the ball to the wall (7 of seeds 0-7; random ones never get there).
-           Every step compares observations, state, reward,
+           Swimmer: its MujocoMulti (its own ManyAgentSwimmerEnv and XML) against our ``mamujoco``
+           (Gymnasium-Robotics' MaMuJoCo, Gymnasium's Swimmer-v5), uniform random actions, whole
+           1,000-step episodes; its float64 observations and state compared as its buffer stores them
+           (float32). Every step compares observations, state, reward,
            ``terminated`` and "episode over" (``terminated or truncated``: the thesis's wrapper also
            reports a time cut on a terminal last step, ours does not; its runner reads ``terminated``).
-update     The thesis's ``JAD3Learner`` built by its own ``Runner`` from the saved JSON (CPU), ours from
-           our config; our initial weights, targets included (perturbed, so targets differ from the
-           online networks), are copied into theirs; both get the same K batches of random flag
-           transitions and the same clipped target noise. After each update: the largest relative
-           difference over every parameter (actor, both critics, both mixers, all targets). A negative
-           control then repeats it with our target noise scaled by ``--control-noise`` to show the check
-           can fail. A table of the settings both read comes first. Both sides run in float64
+update     The thesis's learner (``JAD3Learner``, ``FACMACLearner``) built by its own ``Runner`` from the
+           saved JSON (CPU), ours from our config; our initial weights, targets included (perturbed, so
+           targets differ from the online networks), are copied into theirs (our groups map to its
+           ``shared_but_first_*`` nets: agent 0, the others); both get the same K batches of random
+           transitions (Pistonball: 0/1 flags; Swimmer: Gaussian observations and states, never
+           terminated) at the t_env its trainer passes (Pistonball 125 further per update; Swimmer's
+           8 envs: 1,000 updates per round, all at the round's t_env, the first round at 16,000) and the
+           same N(0, 1) draws for the target noise, which each side scales by its own σ_target
+           schedule and clips. After each update: the largest relative difference over every
+           parameter (actors, critics, mixers, all targets; rows: the first 12, every 100th, the
+           first of each round, the last). Negative controls then repeat ``--control-updates`` of it
+           with our target noise scaled by ``--control-noise`` (JAD3) and with the setup's own
+           controls (FACMAC: our recipe's τ 0.001; 10x2: no action penalty on our side), to show the
+           check can fail. A table of the settings both read comes first, a summary last. Both sides run in float64
            (``--dtype``; the terminal flags stay float32 on both, as the thesis's learner casts them,
            which makes γ·(1 − d) float32 there): in float32, rounding alone can flip the sign of an
            entry of a mixer's W1 = |hyper_w1(s)| lying within ~1e-7 of 0, and with it the sign of its
@@ -77,6 +107,7 @@ import tarfile
 import time
 import types
 from collections.abc import Callable
+from dataclasses import dataclass, field
 from datetime import datetime
 from typing import Any, NoReturn
 
@@ -121,6 +152,74 @@ PATCHES: list[tuple[str, str, str, str]] = [
       ".item() hands pymunk the same value")),
 ]
 
+GYMNASIUM_REASON = ("gym 0.26 (the thesis's) is not installed; Gymnasium 1.x has the same MujocoEnv, utils, "
+                    "Box and TimeLimit")
+# for the MuJoCo setups of `update` only (its Runner builds the env for the shapes): newer libraries
+MUJOCO_PATCHES: list[tuple[str, str, str, str]] = [
+    ("envs/multiagent_mujoco/mujoco_multi.py",
+     "import gym\nfrom gym.spaces import Box\nfrom gym.wrappers import TimeLimit\n",
+     "import gymnasium as gym\nfrom gymnasium.spaces import Box\nfrom gymnasium.wrappers import TimeLimit\n",
+     GYMNASIUM_REASON),
+    *[(f"envs/multiagent_mujoco/{name}.py", old, old.replace("from gym", "from gymnasium"), GYMNASIUM_REASON)
+      for name in ("manyagent_swimmer", "manyagent_ant")  # mujoco_multi imports both
+      for old in ("from gym import utils\nfrom gym.envs.mujoco import mujoco_env\n", "from gym.spaces import Box\n")],
+    ("envs/multiagent_mujoco/mujoco_multi.py",
+     "build_obs(self.env.data,",
+     "build_obs(self.unwrapped_env.data,",
+     "Gymnasium 1.x wrappers no longer pass attribute reads on to the env (gym 0.26's did); "
+     "unwrapped_env is the same MujocoEnv"),
+    ("envs/multiagent_mujoco/assets/manyagent_swimmer.xml.template",
+     '<option collision="predefined" density="4000" integrator="RK4" timestep="0.01" viscosity="0.1"/>',
+     '<option density="4000" integrator="RK4" timestep="0.01" viscosity="0.1"><flag contact="disable"/></option>',
+     "MuJoCo 3+ rejects option/@collision; 'predefined' with no <contact><pair> meant no contacts at all, "
+     "which flag contact='disable' keeps"),
+]
+
+
+@dataclass(frozen=True)
+class Setup:
+    """One saved configuration of the thesis against ours, for ``update``."""
+    peer_config: str  # the saved JSON, under the thesis's repository
+    ours: tuple[str, str]  # our --config, --env-config
+    mujoco: bool  # MaMuJoCo: MUJOCO_PATCHES, Gaussian obs/state, never terminated (a time limit only)
+    t_env: int  # t_env of the first update ...
+    t_env_step: int  # ... and how far it moves ...
+    updates_per_step: int  # ... after this many updates
+    updates: int  # default number of updates compared
+    # our keys set to the saved file's values for the check: deviations of our recipe
+    overrides: dict[str, Any] = field(default_factory=dict)
+    # env_args of the saved file that its own code cannot read as written (-> what the check uses, why)
+    peer_env_fixes: dict[str, tuple[Any, str]] = field(default_factory=dict)
+    # negative controls besides the target-noise one: (what, our config overrides)
+    controls: tuple[tuple[str, dict[str, Any]], ...] = ()
+
+
+# Swimmer: 8 envs, 1,000 updates after each round of 8 x 1,000 steps, all at the round's t_env; the
+# first round with updates ends at t_env 16,000 (start_steps 10,000). 1,010 updates cross into round 2.
+SWIMMER_ROUNDS = dict(mujoco=True, t_env=16000, t_env_step=8000, updates_per_step=1000, updates=1010)
+FACMAC_TAU = ({"target_tau": 0.005}, (("our recipe's target_tau 0.001 (the saved file: 0.005)", {"target_tau": 0.001}),))
+SETUPS: dict[str, Setup] = {
+    # Pistonball: the tests of §2.4; t_env 125 further per update
+    "pistonball": Setup(PEER_CONFIG, OUR_CONFIG, mujoco=False, t_env=5000, t_env_step=125, updates_per_step=1,
+                        updates=12),
+    "swimmer_2x2_jad3": Setup(
+        "configs/manyagent_swimmer_2x2/jad3/independent_critics/jad3_Q_a_no_ids_indep_critifcs_config.json",
+        ("jad3", "swimmer"), **SWIMMER_ROUNDS),
+    "swimmer_2x2_facmac": Setup(
+        "configs/manyagent_swimmer_2x2/facmac_config.json", ("facmac", "swimmer"), **SWIMMER_ROUNDS,
+        overrides=FACMAC_TAU[0], controls=FACMAC_TAU[1]),
+    "swimmer_10x2_jad3": Setup(
+        "configs/manyagent_swimmer_10x2/jad3/two_actors_and_critics/jad3_Q_a_two_actors_and_critics_config.json",
+        ("jad3", "swimmer_10x2"), **SWIMMER_ROUNDS),
+    "swimmer_10x2_facmac": Setup(
+        "configs/manyagent_swimmer_10x2/facmac_config.json", ("facmac", "swimmer_10x2"), **SWIMMER_ROUNDS,
+        overrides=FACMAC_TAU[0],
+        peer_env_fixes={"scenario": ("manyagent_swimmer", "its code knows 'manyagent_swimmer' only "
+                                     "(get_parts_and_edges raises 'UNKNOWN label environment: Manyagent_Swimmer')")},
+        controls=(*FACMAC_TAU[1], ("no action penalty on our side (actions_regularization 0)",
+                                   {"actions_regularization": 0.0}))),
+}
+
 # (what, our key (dotted), the thesis's key), printed by `update`
 SETTINGS: list[tuple[str, str, str]] = [
     ("discount", "gamma", "gamma"),
@@ -137,6 +236,8 @@ SETTINGS: list[tuple[str, str, str]] = [
     ("target noise sigma start", "target_sigma_start", "target_sigma_start"),
     ("target noise sigma finish", "target_sigma_finish", "target_sigma_finish"),
     ("target noise clip", "target_noise_clip", "target_noise_clipping"),
+    ("target noise clock", "target_sigma_clock", "use_training_steps_to_compute_target_noise"),
+    ("action penalty", "actions_regularization", "actions_regularization"),
     ("actor hidden units", "actor_hidden_dim", "hidden_dim"),
     ("critic hidden units", "critic_hidden_dim", "hidden_dim"),
     ("mixing embed", "mixer_args.mixing_embed_dim", "mixing_embed_dim"),
@@ -146,6 +247,12 @@ SETTINGS: list[tuple[str, str, str]] = [
     ("exploration sigma start", "sigma_start", "sigma_start"),
     ("exploration sigma finish", "sigma_finish", "sigma_finish"),
 ]
+
+# the thesis's value in our terms, where the two name it differently
+THEIRS_AS_OURS: dict[str, Callable[[Any], Any]] = {
+    "use_training_steps_to_compute_target_noise": lambda v: "critic_updates" if v else "env_steps",
+    "actions_regularization": lambda v: 1e-3 if v else 0.0,  # its learners' fixed weight
+}
 
 LAUNCHER = '''\
 """One repetition of the thesis's training (its main.run_repetition) in this process.
@@ -218,11 +325,12 @@ def peer_tree(peer_src: str | None, workdir: str) -> tuple[str, str]:
     return tree, f"{PEER_COMMIT} (archived from {gitdir})"
 
 
-def patch_copy(tree: str, dst: str) -> str:
-    """tree/src copied to dst (replacing it), PATCHES applied and printed -> dst."""
+def patch_copy(tree: str, dst: str, mujoco: bool = False) -> str:
+    """tree/src copied to dst (replacing it), PATCHES (and with ``mujoco`` MUJOCO_PATCHES) applied and
+    printed -> dst."""
     shutil.rmtree(dst, ignore_errors=True)
     shutil.copytree(os.path.join(tree, "src"), dst, ignore=shutil.ignore_patterns("__pycache__"))
-    for rel, old, new, reason in PATCHES:
+    for rel, old, new, reason in PATCHES + (MUJOCO_PATCHES if mujoco else []):
         path = os.path.join(dst, rel)
         with open(path) as f:
             text = f.read()
@@ -235,34 +343,57 @@ def patch_copy(tree: str, dst: str) -> str:
     return dst
 
 
-def load_peer_config(tree: str) -> dict[str, Any]:
-    if not os.path.isfile(os.path.join(tree, PEER_CONFIG)):
-        fail(f"{tree}: no {PEER_CONFIG}; the tree needs configs/ as well as src/")
-    with open(os.path.join(tree, PEER_CONFIG)) as f:
+def load_peer_config(tree: str, rel: str = PEER_CONFIG) -> dict[str, Any]:
+    if not os.path.isfile(os.path.join(tree, rel)):
+        fail(f"{tree}: no {rel}; the tree needs configs/ as well as src/")
+    with open(os.path.join(tree, rel)) as f:
         return json.load(f)
 
 
-def setup_peer(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
+def completed_peer_config(tree: str, setup: Setup) -> dict[str, Any]:
+    """The saved JSON of ``setup``, with the keys it lacks taken from the code's own files as its
+    main.py merges them (``config/algs/<name>.yaml`` over ``config/default.yaml``; some files were
+    written by an earlier code that had no such key) and ``setup.peer_env_fixes``; each printed."""
+    import yaml
+
+    saved = load_peer_config(tree, setup.peer_config)
+    files = [os.path.join(tree, "src", "config", f) for f in ("default.yaml", f"algs/{saved['name']}.yaml")]
+    defaults: dict[str, Any] = {}
+    for path in files:
+        with open(path) as f:
+            defaults.update(yaml.safe_load(f))
+    missing = {k: v for k, v in defaults.items() if k not in saved}
+    if missing:
+        print(f"{setup.peer_config} lacks {', '.join(f'{k}={v!r}' for k, v in missing.items())}: "
+              f"taken from its code's config/default.yaml and config/algs/{saved['name']}.yaml")
+    config = {**missing, **saved, "env_args": dict(saved["env_args"])}
+    for key, (value, reason) in setup.peer_env_fixes.items():
+        print(f"{setup.peer_config}: env_args.{key} {config['env_args'][key]!r} read as {value!r}: {reason}")
+        config["env_args"][key] = value
+    return config
+
+
+def setup_peer(args: argparse.Namespace, mujoco: bool = False) -> tuple[str, str]:
     """Patched copy of the thesis's src/ under workdir/peer, importable in this process (cwd there,
-    since some of its modules make ./results at import) -> (its src, the saved JSON)."""
+    since some of its modules make ./results at import) -> (its src, the tree with its configs/)."""
     workdir = os.path.abspath(args.workdir)
     os.makedirs(workdir, exist_ok=True)
     tree, commit = peer_tree(args.peer_src, workdir)
     print(f"thesis code: {PEER_URL} at {commit}; tree {tree}")
-    src = patch_copy(tree, os.path.join(workdir, "peer", "src"))
+    src = patch_copy(tree, os.path.join(workdir, "peer", "src"), mujoco)
     os.environ.update({k: v for k, v in RUN_ENV.items() if k.startswith(("SDL", "PYGAME"))})
     os.chdir(os.path.dirname(src))
     sys.path.insert(0, src)
-    return src, load_peer_config(tree)
+    return src, tree
 
 
-def our_config(overrides: dict[str, Any] | None = None) -> Any:
+def our_config(overrides: dict[str, Any] | None = None, ours: tuple[str, str] = OUR_CONFIG) -> Any:
     from decomarl.config_loader import build_config
     from decomarl.config_view import FrozenConfig
     from decomarl.registry import load_components
 
     load_components()
-    return FrozenConfig(build_config(*OUR_CONFIG, {"seed": 0, "compile": False, **(overrides or {})}))
+    return FrozenConfig(build_config(*ours, {"seed": 0, "compile": False, **(overrides or {})}))
 
 
 def our_env(cfg: Any) -> Any:
@@ -289,26 +420,32 @@ def max_abs(a: list[np.ndarray], b: list[np.ndarray]) -> float:
     return float(np.abs(np.asarray(a[:n], np.float64) - np.asarray(b[:n], np.float64)).max())
 
 
-def compare_episode(theirs: Any, ours: Any, seed: int, policy: str) -> dict[str, Any]:
-    """One episode on both envs, same seed, same actions (computed from our env) -> its record."""
-    n = ours.n_agents
+def compare_episode(theirs: Any, ours: Any, seed: int, policy: str, steps: int, stored: Any = None) -> dict[str, Any]:
+    """One episode on both envs, same seed, same actions (computed from our env) -> its record.
+    ``stored``: the dtype the thesis's buffer keeps its observations and state in (MuJoCo's are
+    float64 there, cast to float32 as they are stored; ours are float32 from the env)."""
+    n, a_dim = ours.n_agents, ours.get_env_info().n_actions
     rng = np.random.default_rng([seed, 7])
-    obs_t, obs_o = [np.asarray(theirs.reset(seed))], [ours.reset(seed=seed)[0]]
-    st_t, st_o = [np.asarray(theirs.get_state())], [ours.get_state()]
+
+    def their(x: Any) -> np.ndarray:
+        return np.asarray(x, dtype=stored)
+
+    obs_t, obs_o = [their(theirs.reset(seed))], [ours.reset(seed=seed)[0]]
+    st_t, st_o = [their(theirs.get_state())], [ours.get_state()]
     rew_t: list[float] = []
     rew_o: list[float] = []
     flags_t: list[tuple[bool, bool]] = []
     flags_o: list[tuple[bool, bool]] = []
-    for _ in range(ours.max_cycles):
+    for _ in range(steps):
         if policy == "random":
-            a = rng.uniform(-1.0, 1.0, size=(n, 1)).astype(np.float32)
+            a = rng.uniform(-1.0, 1.0, size=(n, a_dim)).astype(np.float32)
         else:
             a = slope_actions(st_o[-1])
         r_t, d_t, tr_t, _ = theirs.step(a.copy())
         r_o, d_o, tr_o, _ = ours.step(a.copy())
-        obs_t.append(np.asarray(theirs.get_obs()))
+        obs_t.append(their(theirs.get_obs()))
         obs_o.append(ours.get_obs())
-        st_t.append(np.asarray(theirs.get_state()))
+        st_t.append(their(theirs.get_state()))
         st_o.append(ours.get_state())
         rew_t.append(float(r_t))
         rew_o.append(float(r_o))
@@ -329,11 +466,17 @@ def end_name(flags: tuple[bool, bool]) -> str:
     return "terminated" if flags[0] else ("time cut" if flags[1] else "running")
 
 
+# `env --setup`: the env of this `update` setup (its saved env_args, our env config)
+ENV_SETUPS = {"pistonball": "pistonball", "swimmer_2x2": "swimmer_2x2_jad3", "swimmer_10x2": "swimmer_10x2_jad3"}
+
+
 def cmd_env(args: argparse.Namespace) -> int:
-    _, peer_cfg = setup_peer(args)
+    setup = SETUPS[ENV_SETUPS[args.setup]]
+    _, tree = setup_peer(args, mujoco=setup.mujoco)
+    peer_cfg = completed_peer_config(tree, setup) if setup.mujoco else load_peer_config(tree)
     from envs import REGISTRY as peer_envs  # the thesis's env registry
 
-    cfg = our_config()
+    cfg = our_config(ours=setup.ours)
     print(f"thesis env: {peer_cfg['env']} with env_args {peer_cfg['env_args']}")
     print(f"our env: {cfg.env} with env_args {dict(cfg.env_args)}")
     theirs = peer_envs[peer_cfg["env"]](**peer_cfg["env_args"])
@@ -353,9 +496,11 @@ def cmd_env(args: argparse.Namespace) -> int:
     print("\n| policy | seed | steps thesis / ours | return thesis / ours | end thesis / ours "
           "| max abs diff obs | state | reward | identical |\n|---|---|---|---|---|---|---|---|---|")
     recs = []
-    for policy in ("random", "slope"):
+    policies = ("random",) if setup.mujoco else ("random", "slope")  # the slope reads Pistonball's state
+    steps = info_o.episode_limit
+    for policy in policies:
         for seed in range(args.seed0, args.seed0 + args.episodes):
-            r = compare_episode(theirs, ours, seed, policy)
+            r = compare_episode(theirs, ours, seed, policy, steps, np.float32 if setup.mujoco else None)
             recs.append(r)
             end = " / ".join(end_name(f) for f in r["end"])
             print(f"| {policy} | {seed} | {r['steps'][0]} / {r['steps'][1]} | {r['ret'][0]:.3f} / {r['ret'][1]:.3f} "
@@ -365,10 +510,10 @@ def cmd_env(args: argparse.Namespace) -> int:
     facts_same = all(t == o for _, t, o in facts)
     print(f"\n{same}/{len(recs)} episodes identical on every step (observations, state, reward, terminated, "
           f"episode over); env facts {'identical' if facts_same else 'DIFFER'}")
-    for policy in ("random", "slope"):
+    for policy in policies:
         ends = [r for r in recs if r["policy"] == policy]
         k = sum(r["end"][0][0] for r in ends)
-        print(f"  {policy}: {k}/{len(ends)} episodes terminated (ball at the wall), "
+        print(f"  {policy}: {k}/{len(ends)} episodes terminated{'' if setup.mujoco else ' (ball at the wall)'}, "
               f"{sum(r['steps'][0] for r in ends)} steps compared")
     return 0 if same == len(recs) and facts_same else 1
 
@@ -389,55 +534,87 @@ class _QuietLogger:
         pass
 
 
+def their_groups(net: Any) -> list[Any]:
+    """The nets of one of the thesis's modules, by our group order: ``shared_but_first_*`` holds one
+    for agent 0 and one for the others (our groups ``[[0], [1..N-1]]``), any other one net."""
+    return list(net.agents) if hasattr(net, "agents") else [net]
+
+
+def their_nets(theirs: Any) -> list[tuple[str, Any, list[Any], list[Any]]]:
+    """(tag, actor, critic approximations, mixers) of the thesis's JAD3 (two approximations, two
+    mixers) or FACMAC (one each) learner, online and target."""
+    jad3 = hasattr(theirs, "mixer_1")
+
+    def approximations(ctl: Any) -> list[Any]:
+        return list(ctl.critic.critics) if jad3 else [ctl.critic]
+
+    return [("", theirs.actor.agent, approximations(theirs.critic),
+             [theirs.mixer_1, theirs.mixer_2] if jad3 else [theirs.mixer]),
+            ("target ", theirs.target_actor.agent, approximations(theirs.target_critic),
+             [theirs.target_mixer_1, theirs.target_mixer_2] if jad3 else [theirs.target_mixer])]
+
+
 def layer_pairs(ours: Any, theirs: Any) -> list[tuple[str, Any, Any, Any]]:
     """(name, our weight (in, out), our bias, their nn.Linear) for every layer of both learners,
-    online and target networks. Our grouped layers hold one slice per group or copy."""
+    online and target networks. Our grouped layers hold one slice per group, or per approximation
+    and group (approximation-major)."""
     out = []
-    for tag, (o_mac, o_critic, o_mixer), (t_actor, t_critic, t_mixers) in (
-            ("", (ours.mac, ours.critic, ours.mixer), (theirs.actor, theirs.critic, (theirs.mixer_1, theirs.mixer_2))),
-            ("target ", (ours.target_mac, ours.target_critic, ours.target_mixer),
-             (theirs.target_actor, theirs.target_critic, (theirs.target_mixer_1, theirs.target_mixer_2)))):
-        a = o_mac.actor
-        for name in ("fc1", "fc2", "fc3"):
-            mine = getattr(a, name)
-            out.append((f"{tag}actor.{name}", mine.weight[0], mine.bias[0], getattr(t_actor.agent, name)))
-        for k, tc in enumerate(t_critic.critic.critics):
+    mine = {"": (ours.mac, ours.critic, ours.mixer), "target ": (ours.target_mac, ours.target_critic, ours.target_mixer)}
+    for tag, t_actor, t_approx, t_mixers in their_nets(theirs):
+        o_mac, o_critic, o_mixer = mine[tag]
+        for g, net in enumerate(their_groups(t_actor)):
             for name in ("fc1", "fc2", "fc3"):
-                mine = getattr(o_critic, name)
-                out.append((f"{tag}critic{k + 1}.{name}", mine.weight[k], mine.bias[k], getattr(tc, name)))
+                layer = getattr(o_mac.actor, name)
+                out.append((f"{tag}actor[{g}].{name}", layer.weight[g], layer.bias[g], getattr(net, name)))
+        for k, approx in enumerate(t_approx):
+            nets = their_groups(approx)
+            for g, net in enumerate(nets):
+                for name in ("fc1", "fc2", "fc3"):
+                    layer = getattr(o_critic, name)
+                    i = k * len(nets) + g
+                    out.append((f"{tag}critic{k + 1}[{g}].{name}", layer.weight[i], layer.bias[i], getattr(net, name)))
         for k, tm in enumerate(t_mixers):
             m = o_mixer
-            for name, mine, theirs_l in (
+            for name, layer, theirs_l in (
                     ("hyper_w1.0", m.hyper_w1.layers[0], tm.hyper_w_1[0]), ("hyper_w1.1", m.hyper_w1.layers[1], tm.hyper_w_1[2]),
                     ("hyper_w2.0", m.hyper_w2.layers[0], tm.hyper_w_final[0]),
                     ("hyper_w2.1", m.hyper_w2.layers[1], tm.hyper_w_final[2]),
                     ("hyper_b1", m.hyper_b1.layers[0], tm.hyper_b_1),
                     ("V.0", m.hyper_b2.layers[0], tm.V[0]), ("V.1", m.hyper_b2.layers[1], tm.V[2])):
-                out.append((f"{tag}mixer{k + 1}.{name}", mine.weight[k], mine.bias[k], theirs_l))
+                out.append((f"{tag}mixer{k + 1}.{name}", layer.weight[k], layer.bias[k], theirs_l))
     return out
 
 
 def their_modules(theirs: Any) -> list[Any]:
-    return [theirs.actor.agent, theirs.critic.critic, theirs.mixer_1, theirs.mixer_2, theirs.target_actor.agent,
-            theirs.target_critic.critic, theirs.target_mixer_1, theirs.target_mixer_2]
+    return [m for _, actor, approx, mixers in their_nets(theirs) for m in (actor, *approx, *mixers)]
 
 
-def build_pair(peer_cfg: dict[str, Any], seed: int) -> tuple[Any, Any, Any, list]:
-    """-> (our learner, their Runner, their learner, layer pairs), our weights copied into theirs."""
+def our_learner(setup: Setup, seed: int, overrides: dict[str, Any]) -> Any:
+    """Our learner of ``setup``, its targets perturbed (so targets != online networks, and a
+    wrong-network bug shows)."""
     import torch
     from decomarl.registry import controllers, learners
 
-    # the thesis's Runner: builds its env info, scheme and learner as for training
-    from runners.runner import Runner
-
-    cfg = our_config({"seed": seed})
+    cfg = our_config({"seed": seed, **overrides}, setup.ours)
     info = our_env(cfg).get_env_info()
     torch.manual_seed(seed)
     ours = learners.get(cfg.learner)(controllers.get(cfg.mac)(info, cfg), info, cfg)
     g = torch.Generator().manual_seed(seed + 5)
-    with torch.no_grad():  # targets != online networks, so a wrong-network bug shows
+    with torch.no_grad():
         for w in (ours.target_actor_weights, ours.target_critic_weights):
             w.flat.add_(0.05 * torch.randn(w.flat.shape, generator=g))
+    return ours
+
+
+def build_pair(setup: Setup, peer_cfg: dict[str, Any], seed: int,
+               overrides: dict[str, Any]) -> tuple[Any, Any, Any, list]:
+    """-> (our learner, their Runner, their learner, layer pairs), our weights copied into theirs."""
+    import torch
+
+    # the thesis's Runner: builds its env info, scheme and learner as for training
+    from runners.runner import Runner
+
+    ours = our_learner(setup, seed, overrides)
     config = copy.deepcopy(peer_cfg)
     config["use_cuda"] = False
     runner = Runner(config, _QuietLogger(), os.getcwd())
@@ -468,87 +645,201 @@ def max_rel_diff(pairs: list) -> tuple[float, str]:
     return worst, where
 
 
-def run_updates(peer_cfg: dict[str, Any], args: argparse.Namespace, noise_scale: float, label: str) -> float:
-    """K updates of both learners on the same batches and target noise (ours scaled by
-    ``noise_scale``); prints the parameter difference after each -> the largest."""
+def shown(k: int, setup: Setup, n: int) -> bool:
+    """Rows of the per-update table: the first 12, the first of each t_env, every 100th, the last."""
+    return k < 12 or k % setup.updates_per_step == 0 or (k + 1) % 100 == 0 or k == n - 1
+
+
+def random_batch(setup: Setup, rng: Any, info: Any, b: int, dtype: Any, target_noise: bool) -> dict[str, Any]:
+    """One batch of ``b`` random transitions for ``setup``'s env, the N(0, 1) draw of its target
+    noise (``target_noise``) and slot 1's junk (the next transition's actions, reward and
+    terminated: stored by the thesis's buffer, read by neither learner)."""
     import torch
+
+    n, o_dim, s_dim, a_dim = info.n_agents, info.obs_shape, info.state_shape, info.n_actions
+
+    def flags(*shape: int, p: float) -> torch.Tensor:
+        return (torch.rand(*shape, generator=rng) < p).to(dtype)
+
+    x: dict[str, Any] = {}
+    if setup.mujoco:  # joint angles and velocities, x-velocity rewards; the env only ends by time
+        x["obs"], x["nobs"] = torch.randn(b, n, o_dim, generator=rng), torch.randn(b, n, o_dim, generator=rng)
+        x["st"], x["nst"] = torch.randn(b, s_dim, generator=rng), torch.randn(b, s_dim, generator=rng)
+        x["act"] = torch.rand(b, n, a_dim, generator=rng) * 2 - 1
+        x["rew"] = torch.randn(b, generator=rng)
+        x["term"] = torch.zeros(b, dtype=dtype)
+    else:  # Pistonball: 0/1 flags
+        x["obs"], x["nobs"] = flags(b, n, o_dim, p=0.3), flags(b, n, o_dim, p=0.3)
+        x["st"], x["nst"] = flags(b, s_dim, p=0.2), flags(b, s_dim, p=0.2)
+        x["act"] = torch.rand(b, n, a_dim, generator=rng) * 2 - 1
+        x["rew"] = torch.randn(b, generator=rng) * 5
+        x["term"] = flags(b, p=0.1)
+    x["z"] = torch.randn(b, n, a_dim, generator=rng) if target_noise else None
+    x["junk"] = torch.rand(b, n, a_dim, generator=rng), torch.randn(b, generator=rng), flags(b, p=0.5)
+    return x
+
+
+def our_batch(x: dict[str, Any]) -> Any:
     from decomarl.components.transition_buffer import TransitionBatch
+
+    # terminated as float32 on our side too: theirs casts it with .float(), so γ·(1 − d) is float32 there
+    return TransitionBatch(x["obs"], x["st"], x["act"], x["rew"], x["term"].float(), x["nobs"], x["nst"])
+
+
+def our_noise(ours: Any, z: Any, scale: float) -> Callable[[Any, int], Any]:
+    """Our target noise from the draw ``z``: clip(z·σ_target,t) x ``scale``, σ from our schedule."""
+    clip = float(ours.cfg.target_noise_clip)
+    return lambda batch, t: (z * ours.target_sigma_now(t)).clamp(-clip, clip) * scale
+
+
+def t_env_of(setup: Setup, args: argparse.Namespace, k: int) -> int:
+    return (setup.t_env if args.t_env is None else args.t_env) + setup.t_env_step * (k // setup.updates_per_step)
+
+
+def ours_against_ours(setup: Setup, args: argparse.Namespace, n_updates: int) -> list[tuple[int, float]]:
+    """How far a difference of one unit in the last place grows here: two of our learners, the
+    second's weights (online and target) x (1 + 2^-52), the same batches and draws as the check.
+    -> (update, largest relative difference over our parameter tensors) at the ``shown`` rows."""
+    import torch
+
+    torch.set_default_dtype(getattr(torch, args.dtype))
+    a, b = (our_learner(setup, args.seed, setup.overrides) for _ in range(2))
+    flats = ("actor_weights", "critic_weights", "target_actor_weights", "target_critic_weights")
+    with torch.no_grad():
+        for name in flats:
+            getattr(b, name).flat.mul_(1 + 2.0 ** -52)
+    modules = ("mac", "critic", "mixer", "target_mac", "target_critic", "target_mixer")
+    tensors = [(p, q) for m in modules for p, q in zip(getattr(a, m).parameters(), getattr(b, m).parameters())]
+    rng = torch.Generator().manual_seed(args.seed + 1)
+    target_noise = a.cfg.learner == "jad3"
+    rows = []
+    for k in range(n_updates):
+        x = random_batch(setup, rng, a.info, args.batch_size, torch.get_default_dtype(), target_noise)
+        for lrn in (a, b):
+            if target_noise:
+                lrn.target_noise = our_noise(lrn, x["z"], 1.0)
+            lrn.train(our_batch(x), t_env=t_env_of(setup, args, k))
+        if shown(k, setup, n_updates):
+            rows.append((k + 1, max(((p - q).abs().max() / (p.abs().max() + 1e-12)).item() for p, q in tensors)))
+    return rows
+
+
+def run_updates(setup: Setup, peer_cfg: dict[str, Any], args: argparse.Namespace, n_updates: int,
+                noise_scale: float, overrides: dict[str, Any], label: str) -> tuple[float, list[tuple[int, float]]]:
+    """``n_updates`` updates of both learners on the same batches and target-noise draws (ours
+    scaled by ``noise_scale``, our config with ``overrides``); prints the parameter difference
+    after each (``shown`` rows) -> (the largest, (update, difference) of the rows)."""
+    import torch
 
     from components.episode_buffer import EpisodeBatch  # the thesis's
 
     dtype = getattr(torch, args.dtype)
     torch.set_default_dtype(dtype)  # both learners' weights, and the batches, in this precision
-    ours, runner, theirs, pairs = build_pair(peer_cfg, args.seed)
+    ours, runner, theirs, pairs = build_pair(setup, peer_cfg, args.seed, overrides)
     # its EpisodeBatch stores float32 unless the scheme says otherwise
     scheme = {k: {**v, "dtype": dtype} if v.get("dtype", torch.float32) == torch.float32 else v
               for k, v in runner.scheme.items()}
-    n, o_dim, s_dim = ours.info.n_agents, ours.info.obs_shape, ours.info.state_shape
-    b, clip = args.batch_size, float(ours.cfg.target_noise_clip)
+    b = args.batch_size
+    jad3 = hasattr(theirs.target_actor, "target_action_noising")
     rng = torch.Generator().manual_seed(args.seed + 1)
     d0, _ = max_rel_diff(pairs)
-    print(f"\n{label}: our target noise x {noise_scale:g}; {len(pairs)} layers ({2 * len(pairs)} tensors) compared; "
-          f"before the first update {d0:.1e}\n\n| update | actor + targets stepped (thesis / ours) "
-          f"| max rel param diff | where |\n|---|---|---|---|")
-    worst = 0.0
-    for k in range(args.updates):
-        t_env = args.t_env + 125 * k
-
-        def flags(*shape: int, p: float) -> torch.Tensor:
-            return (torch.rand(*shape, generator=rng) < p).to(dtype)
-
-        obs, nobs, st, nst = flags(b, n, o_dim, p=0.3), flags(b, n, o_dim, p=0.3), flags(b, s_dim, p=0.2), flags(b, s_dim, p=0.2)
-        act = torch.rand(b, n, 1, generator=rng) * 2 - 1
-        rew = torch.randn(b, generator=rng) * 5
-        term = flags(b, p=0.1)
-        sigma = ours.target_sigma_now(t_env)
-        xi = (torch.randn(b, n, 1, generator=rng) * sigma).clamp(-clip, clip)
-        # slot 1's actions / reward / terminated belong to the next transition: junk, unread by both
-        junk_a, junk_r, junk_d = torch.rand(b, n, 1, generator=rng), torch.randn(b, generator=rng), flags(b, p=0.5)
+    print(f"\n{label}: {len(pairs)} layers ({2 * len(pairs)} tensors) compared; "
+          f"before the first update {d0:.1e}\n\n| update | t_env | actor + targets stepped (thesis / ours) "
+          f"| max rel param diff | where |\n|---|---|---|---|---|")
+    worst, rows = 0.0, []
+    for k in range(n_updates):
+        t_env = t_env_of(setup, args, k)
+        x = random_batch(setup, rng, ours.info, b, dtype, jad3)
+        if jad3:  # one N(0, 1) draw; each side scales it by its own σ_target schedule and clips it
+            ours.target_noise = our_noise(ours, x["z"], noise_scale)
+            gauss = theirs.target_actor.target_action_noising
+            gauss.generate_noise = lambda a, t, z=x["z"], gauss=gauss: z.reshape(a.shape) * gauss.schedule.eval(t)
+        junk_a, junk_r, junk_d = x["junk"]
         eb = EpisodeBatch(scheme, runner.groups, b, 2, preprocess=runner.preprocess, device="cpu")
-        eb.update({"obs": torch.stack([obs, nobs], 1), "state": torch.stack([st, nst], 1),
-                   "actions": torch.stack([act, junk_a], 1), "reward": torch.stack([rew, junk_r], 1).unsqueeze(-1),
-                   "terminated": torch.stack([term, junk_d], 1).unsqueeze(-1).to(torch.uint8)}, ts=slice(0, 2))
+        eb.update({"obs": torch.stack([x["obs"], x["nobs"]], 1), "state": torch.stack([x["st"], x["nst"]], 1),
+                   "actions": torch.stack([x["act"], junk_a], 1),
+                   "reward": torch.stack([x["rew"], junk_r], 1).unsqueeze(-1),
+                   "terminated": torch.stack([x["term"], junk_d], 1).unsqueeze(-1).to(torch.uint8)}, ts=slice(0, 2))
         eb = eb[:, :eb.max_t_filled()]  # as its Trainer does
-        ours.target_noise = lambda batch, t, xi=xi: xi * noise_scale
-        theirs.target_actor.target_action_noising.generate_noise = lambda a, t, xi=xi: xi.reshape(a.shape)
-        their_actor_step = theirs.training_steps % theirs.update_actor_targets_freq == 0
-        # terminated as float32 on our side too: theirs casts it with .float(), so γ·(1 − d) is float32 there
-        stats = ours.train(TransitionBatch(obs, st, act, rew, term.float(), nobs, nst), t_env=t_env)
+        their_actor_step = theirs.training_steps % getattr(theirs, "update_actor_targets_freq", 1) == 0
+        stats = ours.train(our_batch(x), t_env=t_env)
         theirs.train(eb, t_env)
         d, where = max_rel_diff(pairs)
         worst = max(worst, d)
-        stepped = f"{'yes' if their_actor_step else 'no'} / {'yes' if 'actor_loss' in stats else 'no'}"
-        print(f"| {k + 1} | {stepped} | {d:.2e} | {where} |", flush=True)
-    return worst
+        if shown(k, setup, n_updates):
+            rows.append((k + 1, d))
+            stepped = f"{'yes' if their_actor_step else 'no'} / {'yes' if 'actor_loss' in stats else 'no'}"
+            print(f"| {k + 1} | {t_env} | {stepped} | {d:.2e} | {where} |", flush=True)
+    return worst, rows
+
+
+def print_settings(cfg: Any, peer_cfg: dict[str, Any]) -> None:
+    """The settings both learners read, side by side (rows of keys our learner lacks are left out)."""
+    print("\n| setting | ours | thesis | same |\n|---|---|---|---|")
+    for what, o_key, t_key in SETTINGS:
+        o: Any = cfg
+        for part in o_key.split("."):
+            o = o.get(part) if o is not None else None
+        if o is None and o_key.endswith("_optimizer_epsilon"):  # null: the one optimizer_epsilon
+            o = cfg.optimizer_epsilon
+        t = peer_cfg.get(t_key)
+        if o is None:  # a key of the other learner (FACMAC has no target noise or delay)
+            continue
+        t = THEIRS_AS_OURS.get(t_key, lambda v: v)(t)
+        print(f"| {what} | {o} | {t} | {'yes' if o == t else 'NO'} |")
+    print(f"| actor / critic groups | {cfg.actor_groups} / {cfg.critic_groups} | {peer_cfg['agent']} / "
+          f"{peer_cfg['critic']} | |")
+    if cfg.learner == "jad3":
+        print(f"| actor update | {cfg.actor_update}, min over critics {cfg.actor_min} | joint Qs "
+              f"{peer_cfg['update_actor_with_joint_qs']}, min {peer_cfg['use_min_to_update_actor']} | |")
+
+
+def check_setup(name: str, tree: str, args: argparse.Namespace) -> tuple[float, int, list[tuple[str, float]]]:
+    """The check and the negative controls of one setup -> (largest difference, updates, controls)."""
+    setup = SETUPS[name]
+    print(f"\n## {name}\n")
+    peer_cfg = completed_peer_config(tree, setup)
+    cfg = our_config(setup.overrides, setup.ours)
+    changed = f" with {', '.join(f'{k}={v!r}' for k, v in setup.overrides.items())} (the saved file's)" if setup.overrides else ""
+    print(f"ours: --config={setup.ours[0]} --env-config={setup.ours[1]} (compile: false){changed}; "
+          f"thesis: {setup.peer_config}")
+    print_settings(cfg, peer_cfg)
+    n_updates = args.updates or setup.updates
+    worst, rows = run_updates(setup, peer_cfg, args, n_updates, args.perturb_noise, setup.overrides,
+                              f"check (our target noise x {args.perturb_noise:g})" if cfg.learner == "jad3" else "check")
+    print(f"\ncheck: largest relative difference {worst:.2e} over {n_updates} updates "
+          f"({'within' if worst <= args.tol else 'ABOVE'} the tolerance {args.tol:g})")
+    if args.rounding_reference:
+        ref = dict(ours_against_ours(setup, args, n_updates))
+        print("\nrounding reference: our learner against itself, one copy's weights x (1 + 2^-52), the same "
+              "batches and draws\n\n| update | ours against the thesis's | ours against ours, 1 ulp apart |\n|---|---|---|")
+        for k, d in rows:
+            print(f"| {k} | {d:.2e} | {ref[k]:.2e} |")
+    controls = [(what, 1.0, {**setup.overrides, **o}) for what, o in setup.controls]
+    if cfg.learner == "jad3" and args.control_noise != 1.0:
+        controls.insert(0, (f"our target noise x {args.control_noise:g}", args.control_noise, setup.overrides))
+    results = []
+    for what, scale, overrides in controls:
+        c, _ = run_updates(setup, peer_cfg, args, min(n_updates, args.control_updates), scale, overrides,
+                           f"negative control ({what})")
+        results.append((what, c))
+        print(f"\nnegative control ({what}): largest relative difference {c:.2e} "
+              f"({'above the tolerance, as it must be' if c > args.tol else 'NOT above the tolerance: the check is blind'})")
+    return worst, n_updates, results
 
 
 def cmd_update(args: argparse.Namespace) -> int:
     import torch
 
     torch.set_num_threads(1)
-    _, peer_cfg = setup_peer(args)
-    cfg = our_config()
-    print(f"ours: --config={OUR_CONFIG[0]} --env-config={OUR_CONFIG[1]} (compile: false); thesis: {PEER_CONFIG}")
-    print("\n| setting | ours | thesis | same |\n|---|---|---|---|")
-    for what, o_key, t_key in SETTINGS:
-        o = cfg
-        for part in o_key.split("."):
-            o = o[part]
-        t = peer_cfg.get(t_key)
-        print(f"| {what} | {o} | {t} | {'yes' if o == t else 'NO'} |")
-    print(f"| actor update | {cfg.actor_update}, min over critics {cfg.actor_min} | joint Qs "
-          f"{peer_cfg['update_actor_with_joint_qs']}, min {peer_cfg['use_min_to_update_actor']} | |")
-    worst = run_updates(peer_cfg, args, args.perturb_noise, "check")
-    ok = worst <= args.tol
-    print(f"\ncheck: largest relative difference {worst:.2e} over {args.updates} updates "
-          f"({'within' if ok else 'ABOVE'} the tolerance {args.tol:g})")
-    control_ok = True
-    if args.control_noise != 1.0:
-        c = run_updates(peer_cfg, args, args.control_noise, "negative control")
-        control_ok = c > args.tol
-        print(f"\nnegative control (our target noise x {args.control_noise:g}): largest relative difference {c:.2e} "
-              f"({'above the tolerance, as it must be' if control_ok else 'NOT above the tolerance: the check is blind'})")
-    return 0 if ok and control_ok else 1
+    _, tree = setup_peer(args, mujoco=any(SETUPS[s].mujoco for s in args.setup))
+    rows = [(name, *check_setup(name, tree, args)) for name in args.setup]
+    ok = True
+    print(f"\n| setup | updates | largest relative difference | negative controls |\n|---|---:|---:|---|")
+    for name, worst, n_updates, controls in rows:
+        ok &= worst <= args.tol and all(c > args.tol for _, c in controls)
+        print(f"| {name} | {n_updates} | {worst:.2e} | {'; '.join(f'{w}: {c:.2e}' for w, c in controls) or 'none'} |")
+    return 0 if ok else 1
 
 
 # ---------------------------------------------------------------- train
@@ -733,13 +1024,23 @@ def main() -> None:
     score.add_argument("--by", type=int, default=BY_T, help="t_env by which a run counts as reaching it")
 
     e = sub.add_parser("env", parents=[peer], help="the two envs, step by step")
+    e.add_argument("--setup", choices=list(ENV_SETUPS), default="pistonball", help="which env")
     e.add_argument("--episodes", type=int, default=8, help="episodes per policy (random, slope)")
     e.add_argument("--seed0", type=int, default=0, help="first episode seed")
-    u = sub.add_parser("update", parents=[peer], help="the two JAD3 learners, update by update")
-    u.add_argument("--updates", type=int, default=12, help="K updates (actor and targets at 1, 3, 5, ...)")
+    u = sub.add_parser("update", parents=[peer], help="the two learners, update by update")
+    u.add_argument("--setup", nargs="+", choices=list(SETUPS), default=["pistonball"],
+                   help="saved configurations to compare (each against ours), one after the other")
+    u.add_argument("--updates", type=int, default=None,
+                   help="K updates (default: the setup's; Pistonball 12, Swimmer 1,010)")
+    u.add_argument("--control-updates", type=int, default=12, help="updates of each negative control")
+    u.add_argument("--rounding-reference", action="store_true",
+                   help="also run our learner against itself, one copy's weights 1 ulp off: how far rounding "
+                        "differences grow over the same updates")
+    u.add_argument("--t-env", type=int, default=None,
+                   help="t_env of the first update (default: the setup's; Pistonball 5000, 125 more per update; "
+                        "Swimmer 16000, 8000 more per 1,000 updates)")
     u.add_argument("--batch-size", type=int, default=100)
     u.add_argument("--seed", type=int, default=0, help="initial weights and batches")
-    u.add_argument("--t-env", type=int, default=5000, help="t_env of the first update (125 more per update)")
     u.add_argument("--dtype", choices=("float64", "float32"), default="float64",
                    help="weights and batches on both sides")
     u.add_argument("--tol", type=float, default=None,
