@@ -725,10 +725,11 @@ def ours_against_ours(setup: Setup, args: argparse.Namespace, n_updates: int) ->
 
 
 def run_updates(setup: Setup, peer_cfg: dict[str, Any], args: argparse.Namespace, n_updates: int,
-                noise_scale: float, overrides: dict[str, Any], label: str) -> tuple[float, list[tuple[int, float]]]:
+                noise_scale: float, overrides: dict[str, Any],
+                label: str) -> tuple[float, list[tuple[int, float]], list[float]]:
     """``n_updates`` updates of both learners on the same batches and target-noise draws (ours
     scaled by ``noise_scale``, our config with ``overrides``); prints the parameter difference
-    after each (``shown`` rows) -> (the largest, (update, difference) of the rows)."""
+    after each (``shown`` rows) -> (the largest, (update, difference) of the rows, every update's)."""
     import torch
 
     from components.episode_buffer import EpisodeBatch  # the thesis's
@@ -746,7 +747,7 @@ def run_updates(setup: Setup, peer_cfg: dict[str, Any], args: argparse.Namespace
     print(f"\n{label}: {len(pairs)} layers ({2 * len(pairs)} tensors) compared; "
           f"before the first update {d0:.1e}\n\n| update | t_env | actor + targets stepped (thesis / ours) "
           f"| max rel param diff | where |\n|---|---|---|---|---|")
-    worst, rows = 0.0, []
+    worst, rows, every = 0.0, [], []
     for k in range(n_updates):
         t_env = t_env_of(setup, args, k)
         x = random_batch(setup, rng, ours.info, b, dtype, jad3)
@@ -766,11 +767,12 @@ def run_updates(setup: Setup, peer_cfg: dict[str, Any], args: argparse.Namespace
         theirs.train(eb, t_env)
         d, where = max_rel_diff(pairs)
         worst = max(worst, d)
+        every.append(d)
         if shown(k, setup, n_updates):
             rows.append((k + 1, d))
             stepped = f"{'yes' if their_actor_step else 'no'} / {'yes' if 'actor_loss' in stats else 'no'}"
             print(f"| {k + 1} | {t_env} | {stepped} | {d:.2e} | {where} |", flush=True)
-    return worst, rows
+    return worst, rows, every
 
 
 def print_settings(cfg: Any, peer_cfg: dict[str, Any]) -> None:
@@ -794,8 +796,28 @@ def print_settings(cfg: Any, peer_cfg: dict[str, Any]) -> None:
               f"{peer_cfg['update_actor_with_joint_qs']}, min {peer_cfg['use_min_to_update_actor']} | |")
 
 
-def check_setup(name: str, tree: str, args: argparse.Namespace) -> tuple[float, int, list[tuple[str, float]]]:
-    """The check and the negative controls of one setup -> (largest difference, updates, controls)."""
+@dataclass
+class SetupResult:
+    """What ``update`` found for one setup."""
+    updates: int
+    worst: float  # largest difference, ours against the thesis's
+    within_tol: int  # the last update up to which every row was within --tol
+    worst_ref: float | None  # largest difference of the rounding reference
+    like_rounding: bool | None  # every row within max(tol, REF_FACTOR x the reference's)
+    controls: list[tuple[str, float]]
+    tol: float
+
+    @property
+    def ok(self) -> bool:
+        agree = self.worst <= self.tol or bool(self.like_rounding)
+        return agree and all(c > self.tol for _, c in self.controls)
+
+
+REF_FACTOR = 100.0
+
+
+def check_setup(name: str, tree: str, args: argparse.Namespace) -> SetupResult:
+    """The check, the rounding reference and the negative controls of one setup."""
     setup = SETUPS[name]
     print(f"\n## {name}\n")
     peer_cfg = completed_peer_config(tree, setup)
@@ -805,27 +827,33 @@ def check_setup(name: str, tree: str, args: argparse.Namespace) -> tuple[float, 
           f"thesis: {setup.peer_config}")
     print_settings(cfg, peer_cfg)
     n_updates = args.updates or setup.updates
-    worst, rows = run_updates(setup, peer_cfg, args, n_updates, args.perturb_noise, setup.overrides,
-                              f"check (our target noise x {args.perturb_noise:g})" if cfg.learner == "jad3" else "check")
+    worst, rows, every = run_updates(setup, peer_cfg, args, n_updates, args.perturb_noise, setup.overrides,
+                                     f"check (our target noise x {args.perturb_noise:g})" if cfg.learner == "jad3" else "check")
+    within = next((k for k, d in enumerate(every, 1) if d > args.tol), n_updates + 1) - 1
     print(f"\ncheck: largest relative difference {worst:.2e} over {n_updates} updates "
-          f"({'within' if worst <= args.tol else 'ABOVE'} the tolerance {args.tol:g})")
+          f"({'within' if worst <= args.tol else 'ABOVE'} the tolerance {args.tol:g}"
+          f"{'' if worst <= args.tol else f' after update {within}'})")
+    worst_ref = like = None
     if args.rounding_reference:
         ref = dict(ours_against_ours(setup, args, n_updates))
-        print("\nrounding reference: our learner against itself, one copy's weights x (1 + 2^-52), the same "
-              "batches and draws\n\n| update | ours against the thesis's | ours against ours, 1 ulp apart |\n|---|---|---|")
-        for k, d in rows:
-            print(f"| {k} | {d:.2e} | {ref[k]:.2e} |")
+        print(f"\nrounding reference: our learner against itself, one copy's weights x (1 + 2^-52), the same "
+              f"batches and draws; a row agrees like rounding when within max(tol, {REF_FACTOR:g} x the reference)"
+              f"\n\n| update | ours against the thesis's | ours against ours, 1 ulp apart | like rounding |\n|---|---|---|---|")
+        verdicts = [d <= max(args.tol, REF_FACTOR * ref[k]) for k, d in rows]
+        for (k, d), v in zip(rows, verdicts):
+            print(f"| {k} | {d:.2e} | {ref[k]:.2e} | {'yes' if v else 'NO'} |")
+        worst_ref, like = max(ref.values()), all(verdicts)
     controls = [(what, 1.0, {**setup.overrides, **o}) for what, o in setup.controls]
     if cfg.learner == "jad3" and args.control_noise != 1.0:
         controls.insert(0, (f"our target noise x {args.control_noise:g}", args.control_noise, setup.overrides))
     results = []
     for what, scale, overrides in controls:
-        c, _ = run_updates(setup, peer_cfg, args, min(n_updates, args.control_updates), scale, overrides,
+        c, _, _ = run_updates(setup, peer_cfg, args, min(n_updates, args.control_updates), scale, overrides,
                            f"negative control ({what})")
         results.append((what, c))
         print(f"\nnegative control ({what}): largest relative difference {c:.2e} "
               f"({'above the tolerance, as it must be' if c > args.tol else 'NOT above the tolerance: the check is blind'})")
-    return worst, n_updates, results
+    return SetupResult(n_updates, worst, within, worst_ref, like, results, args.tol)
 
 
 def cmd_update(args: argparse.Namespace) -> int:
@@ -833,13 +861,16 @@ def cmd_update(args: argparse.Namespace) -> int:
 
     torch.set_num_threads(1)
     _, tree = setup_peer(args, mujoco=any(SETUPS[s].mujoco for s in args.setup))
-    rows = [(name, *check_setup(name, tree, args)) for name in args.setup]
-    ok = True
-    print(f"\n| setup | updates | largest relative difference | negative controls |\n|---|---:|---:|---|")
-    for name, worst, n_updates, controls in rows:
-        ok &= worst <= args.tol and all(c > args.tol for _, c in controls)
-        print(f"| {name} | {n_updates} | {worst:.2e} | {'; '.join(f'{w}: {c:.2e}' for w, c in controls) or 'none'} |")
-    return 0 if ok else 1
+    results = {name: check_setup(name, tree, args) for name in args.setup}
+    print(f"\n| setup | updates | within {args.tol:g} through update | largest relative difference "
+          f"| ours against ours, 1 ulp apart | like rounding | negative controls | pass |\n|---|---:|---:|---:|---:|---|---|---|")
+    for name, r in results.items():
+        ref = "not run" if r.worst_ref is None else f"{r.worst_ref:.2e}"
+        like = "not run" if r.like_rounding is None else ("yes" if r.like_rounding else "NO")
+        controls = "; ".join(f"{w}: {c:.2e}" for w, c in r.controls) or "none"
+        print(f"| {name} | {r.updates} | {r.within_tol} | {r.worst:.2e} | {ref} | {like} | {controls} | "
+              f"{'yes' if r.ok else 'NO'} |")
+    return 0 if all(r.ok for r in results.values()) else 1
 
 
 # ---------------------------------------------------------------- train
@@ -1033,9 +1064,10 @@ def main() -> None:
     u.add_argument("--updates", type=int, default=None,
                    help="K updates (default: the setup's; Pistonball 12, Swimmer 1,010)")
     u.add_argument("--control-updates", type=int, default=12, help="updates of each negative control")
-    u.add_argument("--rounding-reference", action="store_true",
-                   help="also run our learner against itself, one copy's weights 1 ulp off: how far rounding "
-                        "differences grow over the same updates")
+    u.add_argument("--rounding-reference", action=argparse.BooleanOptionalAction, default=True,
+                   help="also run our learner against itself, one copy's weights 1 ulp off, over the same updates: "
+                        "how far rounding differences grow by themselves; a difference past --tol still passes "
+                        f"where it stays within {REF_FACTOR:g} x that (default: on)")
     u.add_argument("--t-env", type=int, default=None,
                    help="t_env of the first update (default: the setup's; Pistonball 5000, 125 more per update; "
                         "Swimmer 16000, 8000 more per 1,000 updates)")
