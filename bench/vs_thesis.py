@@ -55,7 +55,11 @@ update     The thesis's learner (``JAD3Learner``, ``FACMACLearner``) built by it
            same N(0, 1) draws for the target noise, which each side scales by its own σ_target
            schedule and clips. After each update: the largest relative difference over every
            parameter (actors, critics, mixers, all targets; rows: the first 12, every 100th, the
-           first of each round, the last). Negative controls then repeat ``--control-updates`` of it
+           first of each round, the last). Beside it (``--rounding-reference``, on by default) the same
+           updates of our learner against a copy of itself whose weights start one unit in the last
+           place apart (x (1 + 2^-52)): how far rounding differences grow by themselves on these
+           batches. A setup passes when every update is within ``--tol``, or, past it, within
+           REF_FACTOR x the reference at each row. Negative controls then repeat ``--control-updates`` of it
            with our target noise scaled by ``--control-noise`` (JAD3) and with the setup's own
            controls (FACMAC: our recipe's τ 0.001; 10x2: no action penalty on our side), to show the
            check can fail. A table of the settings both read comes first, a summary last. Both sides run in float64
