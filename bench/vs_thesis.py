@@ -58,8 +58,9 @@ update     The thesis's learner (``JAD3Learner``, ``FACMACLearner``) built by it
            first of each round, the last). Beside it (``--rounding-reference``, on by default) the same
            updates of our learner against a copy of itself whose weights start one unit in the last
            place apart (x (1 + 2^-52)): how far rounding differences grow by themselves on these
-           batches. A setup passes when every update is within ``--tol``, or, past it, within
-           REF_FACTOR x the reference at each row. Negative controls then repeat ``--control-updates`` of it
+           batches. A setup passes when every update is within ``--tol`` as long as the reference
+           stays within tol / REF_FACTOR (past that, rounding alone has grown too far to tell a
+           difference in the maths from it). Negative controls then repeat ``--control-updates`` of it
            with our target noise scaled by ``--control-noise`` (JAD3) and with the setup's own
            controls (FACMAC: our recipe's τ 0.001; 10x2: no action penalty on our side), to show the
            check can fail. A table of the settings both read comes first, a summary last. Both sides run in float64
@@ -805,18 +806,18 @@ class SetupResult:
     """What ``update`` found for one setup."""
     updates: int
     worst: float  # largest difference, ours against the thesis's
-    within_tol: int  # the last update up to which every row was within --tol
+    within_tol: int  # the last update up to which every update was within --tol
+    judged: int  # the updates judged: while the rounding reference stays below tol / REF_FACTOR
     worst_ref: float | None  # largest difference of the rounding reference
-    like_rounding: bool | None  # every row within max(tol, REF_FACTOR x the reference's)
     controls: list[tuple[str, float]]
     tol: float
 
     @property
     def ok(self) -> bool:
-        agree = self.worst <= self.tol or bool(self.like_rounding)
-        return agree and all(c > self.tol for _, c in self.controls)
+        return self.judged >= 1 and self.within_tol >= self.judged and all(c > self.tol for _, c in self.controls)
 
 
+# the check is judged over the updates where rounding alone (the reference) stays this far below --tol
 REF_FACTOR = 100.0
 
 
@@ -837,16 +838,18 @@ def check_setup(name: str, tree: str, args: argparse.Namespace) -> SetupResult:
     print(f"\ncheck: largest relative difference {worst:.2e} over {n_updates} updates "
           f"({'within' if worst <= args.tol else 'ABOVE'} the tolerance {args.tol:g}"
           f"{'' if worst <= args.tol else f' after update {within}'})")
-    worst_ref = like = None
+    worst_ref, judged = None, n_updates
     if args.rounding_reference:
         ref = dict(ours_against_ours(setup, args, n_updates))
+        judged = next((k_prev for (k_prev, _), (k, _) in zip([(0, 0.0)] + rows, rows)
+                       if ref[k] > args.tol / REF_FACTOR), n_updates)
         print(f"\nrounding reference: our learner against itself, one copy's weights x (1 + 2^-52), the same "
-              f"batches and draws; a row agrees like rounding when within max(tol, {REF_FACTOR:g} x the reference)"
-              f"\n\n| update | ours against the thesis's | ours against ours, 1 ulp apart | like rounding |\n|---|---|---|---|")
-        verdicts = [d <= max(args.tol, REF_FACTOR * ref[k]) for k, d in rows]
-        for (k, d), v in zip(rows, verdicts):
-            print(f"| {k} | {d:.2e} | {ref[k]:.2e} | {'yes' if v else 'NO'} |")
-        worst_ref, like = max(ref.values()), all(verdicts)
+              f"batches and draws; judged: the updates while it stays within {args.tol / REF_FACTOR:g} "
+              f"(through update {judged})\n\n| update | ours against the thesis's | ours against ours, 1 ulp apart "
+              f"|\n|---|---|---|")
+        for k, d in rows:
+            print(f"| {k} | {d:.2e} | {ref[k]:.2e} |")
+        worst_ref = max(ref.values())
     controls = [(what, 1.0, {**setup.overrides, **o}) for what, o in setup.controls]
     if cfg.learner == "jad3" and args.control_noise != 1.0:
         controls.insert(0, (f"our target noise x {args.control_noise:g}", args.control_noise, setup.overrides))
@@ -857,7 +860,7 @@ def check_setup(name: str, tree: str, args: argparse.Namespace) -> SetupResult:
         results.append((what, c))
         print(f"\nnegative control ({what}): largest relative difference {c:.2e} "
               f"({'above the tolerance, as it must be' if c > args.tol else 'NOT above the tolerance: the check is blind'})")
-    return SetupResult(n_updates, worst, within, worst_ref, like, results, args.tol)
+    return SetupResult(n_updates, worst, within, judged, worst_ref, results, args.tol)
 
 
 def cmd_update(args: argparse.Namespace) -> int:
@@ -866,13 +869,13 @@ def cmd_update(args: argparse.Namespace) -> int:
     torch.set_num_threads(1)
     _, tree = setup_peer(args, mujoco=any(SETUPS[s].mujoco for s in args.setup))
     results = {name: check_setup(name, tree, args) for name in args.setup}
-    print(f"\n| setup | updates | within {args.tol:g} through update | largest relative difference "
-          f"| ours against ours, 1 ulp apart | like rounding | negative controls | pass |\n|---|---:|---:|---:|---:|---|---|---|")
+    print(f"\n| setup | updates | largest relative difference | within {args.tol:g} through update "
+          f"| ours against ours, 1 ulp apart: largest | judged through update | negative controls | pass "
+          f"|\n|---|---:|---:|---:|---:|---:|---|---|")
     for name, r in results.items():
         ref = "not run" if r.worst_ref is None else f"{r.worst_ref:.2e}"
-        like = "not run" if r.like_rounding is None else ("yes" if r.like_rounding else "NO")
         controls = "; ".join(f"{w}: {c:.2e}" for w, c in r.controls) or "none"
-        print(f"| {name} | {r.updates} | {r.within_tol} | {r.worst:.2e} | {ref} | {like} | {controls} | "
+        print(f"| {name} | {r.updates} | {r.worst:.2e} | {r.within_tol} | {ref} | {r.judged} | {controls} | "
               f"{'yes' if r.ok else 'NO'} |")
     return 0 if all(r.ok for r in results.values()) else 1
 
@@ -1070,8 +1073,8 @@ def main() -> None:
     u.add_argument("--control-updates", type=int, default=12, help="updates of each negative control")
     u.add_argument("--rounding-reference", action=argparse.BooleanOptionalAction, default=True,
                    help="also run our learner against itself, one copy's weights 1 ulp off, over the same updates: "
-                        "how far rounding differences grow by themselves; a difference past --tol still passes "
-                        f"where it stays within {REF_FACTOR:g} x that (default: on)")
+                        "how far rounding differences grow by themselves; the check is judged (within --tol) over "
+                        f"the updates where that stays within tol / {REF_FACTOR:g} (default: on)")
     u.add_argument("--t-env", type=int, default=None,
                    help="t_env of the first update (default: the setup's; Pistonball 5000, 125 more per update; "
                         "Swimmer 16000, 8000 more per 1,000 updates)")
