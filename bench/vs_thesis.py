@@ -159,7 +159,7 @@ PATCHES: list[tuple[str, str, str, str]] = [
 
 GYMNASIUM_REASON = ("gym 0.26 (the thesis's) is not installed; Gymnasium 1.x has the same MujocoEnv, utils, "
                     "Box and TimeLimit")
-# for the MuJoCo setups of `update` only (its Runner builds the env for the shapes): newer libraries
+# for the MuJoCo setups of `env` and `update` (its Runner builds the env for the shapes): newer libraries
 MUJOCO_PATCHES: list[tuple[str, str, str, str]] = [
     ("envs/multiagent_mujoco/mujoco_multi.py",
      "import gym\nfrom gym.spaces import Box\nfrom gym.wrappers import TimeLimit\n",
@@ -202,7 +202,8 @@ class Setup:
 # Swimmer: 8 envs, 1,000 updates after each round of 8 x 1,000 steps, all at the round's t_env; the
 # first round with updates ends at t_env 16,000 (start_steps 10,000). 1,010 updates cross into round 2.
 SWIMMER_ROUNDS = dict(mujoco=True, t_env=16000, t_env_step=8000, updates_per_step=1000, updates=1010)
-FACMAC_TAU = ({"target_tau": 0.005}, (("our recipe's target_tau 0.001 (the saved file: 0.005)", {"target_tau": 0.001}),))
+FACMAC_SAVED_TAU = {"target_tau": 0.005}  # our FACMAC Swimmer recipes run 0.001 (docs/results.md §3.2)
+FACMAC_TAU_CONTROL = ("our recipe's target_tau 0.001 (the saved file: 0.005)", {"target_tau": 0.001})
 SETUPS: dict[str, Setup] = {
     # Pistonball: the tests of §2.4; t_env 125 further per update
     "pistonball": Setup(PEER_CONFIG, OUR_CONFIG, mujoco=False, t_env=5000, t_env_step=125, updates_per_step=1,
@@ -212,16 +213,16 @@ SETUPS: dict[str, Setup] = {
         ("jad3", "swimmer"), **SWIMMER_ROUNDS),
     "swimmer_2x2_facmac": Setup(
         "configs/manyagent_swimmer_2x2/facmac_config.json", ("facmac", "swimmer"), **SWIMMER_ROUNDS,
-        overrides=FACMAC_TAU[0], controls=FACMAC_TAU[1]),
+        overrides=FACMAC_SAVED_TAU, controls=(FACMAC_TAU_CONTROL,)),
     "swimmer_10x2_jad3": Setup(
         "configs/manyagent_swimmer_10x2/jad3/two_actors_and_critics/jad3_Q_a_two_actors_and_critics_config.json",
         ("jad3", "swimmer_10x2"), **SWIMMER_ROUNDS),
     "swimmer_10x2_facmac": Setup(
         "configs/manyagent_swimmer_10x2/facmac_config.json", ("facmac", "swimmer_10x2"), **SWIMMER_ROUNDS,
-        overrides=FACMAC_TAU[0],
+        overrides=FACMAC_SAVED_TAU,
         peer_env_fixes={"scenario": ("manyagent_swimmer", "its code knows 'manyagent_swimmer' only "
                                      "(get_parts_and_edges raises 'UNKNOWN label environment: Manyagent_Swimmer')")},
-        controls=(*FACMAC_TAU[1], ("no action penalty on our side (actions_regularization 0)",
+        controls=(FACMAC_TAU_CONTROL, ("no action penalty on our side (actions_regularization 0)",
                                    {"actions_regularization": 0.0}))),
 }
 
