@@ -1,7 +1,11 @@
 """Config layering and validation:
 default.yaml <- envs/<env>.yaml <- algs/<alg>.yaml [<- algs/<alg>/<env>.yaml] <- overrides.
 
-An alg YAML may name the alg YAML it builds on (``extends: facmac``): that one is merged first.
+Any of these YAML files may name the files it builds on (``extends: facmac`` or
+``extends: [mujoco, swimmer]``): those are merged first, in the order given, each with its own
+bases before it (a file reached twice is merged once, at its first place). A name is looked up
+beside the file, then in ``config/<kind>/`` and then in ``config/profiles/`` (shared settings that
+are not a runnable alg or env themselves, e.g. ``profiles/mujoco.yaml``).
 
 ``algs/<alg>/<env>.yaml``, when it exists, holds an algorithm's settings tuned for one env (the
 thesis tuned per task: the alg YAML holds its continuous-Pistonball settings, and e.g.
@@ -19,16 +23,16 @@ from typing import Any, Mapping
 import yaml
 
 from .config_schema import KeySpec, Range, Schema, SchemaError, schema_of
+from .errors import ConfigError
+
+__all__ = ["ConfigError", "available", "build_config", "layer_paths", "load_layers", "merge", "read_yaml",
+           "schema"]
 
 CONFIG_DIR = os.path.join(os.path.dirname(os.path.abspath(__file__)), "config")
 
 
-class ConfigError(ValueError):
-    """Bad config input; its message is one line naming the key or file."""
-
-
 def available(kind: str) -> list[str]:
-    """Names of the YAML files in ``config/<kind>`` (``algs`` or ``envs``)."""
+    """Names of the YAML files in ``config/<kind>`` (``algs``, ``envs`` or ``profiles``)."""
     folder = os.path.join(CONFIG_DIR, kind)
     return sorted(f[:-5] for f in os.listdir(folder) if f.endswith(".yaml"))
 
@@ -79,32 +83,68 @@ def tuned_path(alg: str, env: str) -> str | None:
     return path if os.path.isfile(path) else None
 
 
+def bases(path: str) -> list[str]:
+    """The names ``path`` extends: ``extends: a`` or ``extends: [a, b]``."""
+    base = read_yaml(path).get("extends")
+    if base is None:
+        return []
+    names = [base] if isinstance(base, str) else base
+    if not isinstance(names, list) or not names or not all(isinstance(n, str) and n for n in names):
+        raise ConfigError(f"{path}: extends: expected a config name or a list of names, got {base!r}")
+    return names
+
+
+def find_base(kind: str, name: str, path: str) -> str:
+    """The file ``extends: name`` in ``path`` means: beside ``path``, else in ``config/<kind>``, else
+    in ``config/profiles``."""
+    if name.endswith((".yaml", ".yml")) or os.sep in name:
+        return resolve(kind, name, f"{path}: extends")
+    places = [os.path.dirname(os.path.abspath(path)), os.path.join(CONFIG_DIR, kind),
+              os.path.join(CONFIG_DIR, "profiles")]
+    for folder in places:
+        candidate = os.path.join(folder, f"{name}.yaml")
+        if os.path.isfile(candidate) and os.path.abspath(candidate) != os.path.abspath(path):
+            return candidate
+    raise ConfigError(f"{path}: extends: {name}: no {name}.yaml beside it, in config/{kind} or in config/profiles")
+
+
+def chain(kind: str, path: str) -> list[str]:
+    """``path`` and the files it extends (recursively), bases first, each file once."""
+    out: list[str] = []
+
+    def visit(p: str, stack: list[str]) -> None:
+        if p in stack:
+            raise ConfigError(f"{p}: 'extends' forms a cycle ({' -> '.join(stack + [p])})")
+        if p in out:
+            return
+        for name in bases(p):
+            visit(find_base(kind, name, p), stack + [p])
+        out.append(p)
+
+    visit(path, [])
+    return out
+
+
 def alg_chain(alg_path: str) -> list[str]:
-    """The alg YAML and the ones it ``extends`` (by name, from ``config/algs``), base first."""
-    chain, path = [], alg_path
-    while path:
-        if path in chain:
-            raise ConfigError(f"{path}: 'extends' forms a cycle ({' -> '.join(chain + [path])})")
-        chain.append(path)
-        base = read_yaml(path).get("extends")
-        if base is not None and not isinstance(base, str):
-            raise ConfigError(f"{path}: extends: expected the name of an alg config, got {base!r}")
-        path = resolve("algs", base, f"{path}: extends") if base else ""
-    return chain[::-1]
+    """The alg YAML and the ones it ``extends``, base first."""
+    return chain("algs", alg_path)
+
+
+def tuned_layers(alg: str, env: str) -> list[str]:
+    """The tuned file ``algs/<alg>/<env>.yaml`` and what it extends (they may only change keys)."""
+    tuned = tuned_path(alg, env)
+    return chain("algs", tuned) if tuned else []
+
+
+def declaring_layers(alg: str, env: str) -> list[str]:
+    """The layers that may declare keys: default, the env chain and the alg chain."""
+    return [os.path.join(CONFIG_DIR, "default.yaml"), *chain("envs", resolve("envs", env, "--env-config")),
+            *alg_chain(resolve("algs", alg, "--config"))]
 
 
 def layer_paths(alg: str, env: str) -> list[str]:
     """The YAML files ``load_layers`` merges, in order (for the run log)."""
-    paths = [os.path.join(CONFIG_DIR, "default.yaml"), resolve("envs", env, "--env-config"),
-             *alg_chain(resolve("algs", alg, "--config"))]
-    tuned = tuned_path(alg, env)
-    return paths + ([tuned] if tuned else [])
-
-
-def declaring_layers(alg: str, env: str) -> list[str]:
-    """The layers that may declare keys: default, env and the alg chain (not the tuned file)."""
-    paths = layer_paths(alg, env)
-    return paths[:-1] if tuned_path(alg, env) else paths
+    return declaring_layers(alg, env) + tuned_layers(alg, env)
 
 
 def schema(alg: str, env: str) -> Schema:
@@ -116,14 +156,15 @@ def schema(alg: str, env: str) -> Schema:
 
 
 def load_layers(alg: str, env: str) -> dict[str, Any]:
-    """default <- env <- alg chain (each key declared, with its spec, by one of these) <- the alg's
-    tuning for env (which may only change declared keys)."""
+    """default <- env chain <- alg chain (each key declared, with its spec, by one of these) <- the
+    alg's tuning for env and its bases (which may only change declared keys)."""
     sch = schema(alg, env)
+    tuned = tuned_layers(alg, env)
     cfg: dict[str, Any] = {}
     for path in layer_paths(alg, env):
         layer = read_yaml(path)
-        layer.pop("extends", None)
-        if path == tuned_path(alg, env):
+        layer.pop("extends", None)  # already followed: ``layer_paths`` lists the bases before this file
+        if path in tuned:
             unknown = [k for k in _dotted(layer) if not sch.known(k)]
             if unknown:
                 raise ConfigError(f"{path}: {unknown[0]}: unknown config key")

@@ -1,11 +1,16 @@
 """Errors that end a run with one line: what went wrong, where, and what to do.
 
-``main.py`` prints ``RunError`` messages as one line (the traceback stays in the run's
+``ConfigError`` is bad input (a key, value or file), raised before a run directory exists;
+``main.py`` prints it and ``RunError`` messages as one line (the traceback stays in the run's
 ``run.json``) and exits 1; ``RunInterrupted`` ends a run with status INTERRUPTED.
 """
 from __future__ import annotations
 
 from sacred.utils import SacredInterrupt
+
+
+class ConfigError(ValueError):
+    """Bad config input; its message is one line naming the key or file."""
 
 
 class RunError(RuntimeError):

@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from .config_loader import ConfigError
+from .errors import ConfigError
 from .config_view import FrozenConfig
 from .envs.base import EnvInfo
 from .registry import RegistryError, runners

@@ -9,10 +9,9 @@ import sys
 import tempfile
 from typing import Any, Mapping
 
-from .config_loader import ConfigError
 from .config_view import FrozenConfig
 from .envs.base import EnvInfo
-from .errors import CheckpointError
+from .errors import CheckpointError, ConfigError
 from .modules.grouping import AgentGroups
 from .registry import agents, controllers, envs, learners, mixers, runners
 from .runners.make_env import make_env

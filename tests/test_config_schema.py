@@ -7,7 +7,8 @@ import os
 import pytest
 
 from decomarl.config_loader import ConfigError, available, build_config
-from decomarl.config_schema import KeySpec, Range, Schema, SchemaError, main, parse_spec, read_specs
+from decomarl.config_schema import KeySpec, Range, Schema, SchemaError, parse_spec, read_specs
+from decomarl.config_tables import main
 
 
 @pytest.mark.parametrize("comment, describe", [

@@ -121,7 +121,7 @@ def check_option(key: str, value: Any) -> None:
 def validate_runs(runs: list[RunSpec], here: bool = True) -> None:
     """Check every distinct config as ``src/main.py`` would before its run starts (one line per error);
     ``here`` False (runs for a cluster): the GPU a run's ``device`` names is looked for where it runs."""
-    from ..config_loader import ConfigError
+    from ..errors import ConfigError
     from ..main import prepare
     from ..registry import RegistryError
 

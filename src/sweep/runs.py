@@ -15,7 +15,7 @@ import os
 import re
 from dataclasses import dataclass
 
-from ..config_loader import ConfigError
+from ..errors import ConfigError
 
 
 class SweepError(ConfigError):

@@ -18,7 +18,7 @@ import pymongo.errors
 from pymongo.uri_parser import parse_uri
 from sacred.observers import MongoObserver
 
-from ..config_loader import ConfigError
+from ..errors import ConfigError
 from .run_record import RECORD_PRIORITY, RunRecord, superseded, with_run_dir
 
 SERVER_TIMEOUT_MS = 5000

@@ -12,7 +12,7 @@ from typing import Any, Mapping
 
 from sacred.observers import RunObserver
 
-from ..config_loader import ConfigError
+from ..errors import ConfigError
 from .run_record import RunRecord
 from .sacred_files import DurableFileStorageObserver
 

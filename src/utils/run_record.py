@@ -14,7 +14,7 @@ from typing import Any, Mapping
 
 from sacred.observers.file_storage import DEFAULT_FILE_STORAGE_PRIORITY
 
-from ..config_loader import ConfigError
+from ..errors import ConfigError
 
 RECORDS_FILE = "records.json"
 ID_LENGTH = 24

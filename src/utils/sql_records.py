@@ -34,7 +34,7 @@ from sacred.observers.sql_bases import Base, Host, Run
 from sacred.serializer import flatten
 from sqlalchemy.orm import sessionmaker
 
-from ..config_loader import ConfigError
+from ..errors import ConfigError
 from .run_record import RECORD_PRIORITY, RunRecord, superseded, with_run_dir
 
 SQLITE_BUSY_S = 60.0  # how long an SQLite writer waits for another run's write to finish

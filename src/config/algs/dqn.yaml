@@ -27,7 +27,6 @@ target_update_mode: soft # {hard, soft} | hard: copy every target_update_interva
 target_update_interval: 200  # int [1, inf) | updates between hard target copies
 target_tau: 0.005        # float (0, 1] | Polyak step per update (soft mode)
 optimizer_epsilon: 0.0001    # float (0, inf) | Adam's ε
-lr: 0.001
 batch_size: 256
 buffer_size: 100000
 grad_norm_clip: 500.0

@@ -26,8 +26,5 @@ optimizer_epsilon: 0.0001    # Adam ε of the actor and critic optimisers
 target_update_mode: soft # {hard, soft} | hard: copy every target_update_interval updates; soft: polyak target_tau per update
 target_update_interval: 200  # int [1, inf) | updates between hard target copies
 target_tau: 0.005        # float (0, 1] | Polyak step per update (soft mode)
-lr: 0.001
-grad_norm_clip: 0.5
-batch_size: 20
 buffer_size: 1000
 exploration_clock: step   # ε read at each env step, as the saved configuration (no increase_step_counter)

@@ -5,7 +5,6 @@
 # (τ 0.005 after every update), the target GRU unrolled from step 1 as the thesis's code. VDN,
 # IQL and TransfQMIX extend this file.
 learner: q_learner       # str | learner (registry `learners`)
-mac: discrete            # str | controller: recurrent agents, ε-greedy
 agent: rnn               # str | agent network (registry `agents`)
 hidden_dim: 64           # int [1, inf) | GRU units
 agent_groups: shared     # groups | which agents share a network: shared | individual | [[0, 14], [1, 2, ..., 13]]

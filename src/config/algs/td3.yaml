@@ -6,8 +6,6 @@
 extends: jad3
 learner: td3
 single_agent_view: true
-actor_hidden_dim: 64
-critic_hidden_dim: 64
 batch_size: 256
 buffer_size: 100000
 actor_lr: 0.001
@@ -19,7 +17,6 @@ target_sigma_finish: 0.5
 mixer: ""
 mixer_args: null
 actor_min: false
-policy_delay: 2
 target_noise_clip: 0.5
 actor_grad_norm_clip: 0.5
 critic_grad_norm_clip: 0.5

@@ -10,8 +10,6 @@ mixer: transformer
 mixer_args: null
 obs_last_action: false
 target_unroll_from: 0    # the thesis's TransfQMIX code unrolls its target from step 0
-target_update_mode: soft
-target_tau: 0.005
 transf_embed: 32         # int [1, inf) | token size of the transformer agent and mixer (a multiple of transf_heads)
 transf_heads: 4          # int [1, inf) | attention heads
 transf_blocks: 2         # int [1, inf) | transformer blocks

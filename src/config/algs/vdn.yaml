@@ -3,5 +3,4 @@
 extends: qmix
 mixer: vdn
 mixer_args: null
-epsilon_anneal_time: 30000
 grad_norm_clip: 0.5

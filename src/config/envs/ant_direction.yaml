@@ -22,7 +22,6 @@ env_args:                 # dict | passed to the env adapter
   mirror: exact          # {exact, thesis} | the turned robot: exact (hinge signs follow their axes) or the thesis's relabelling (no signs, quaternion q·z180)
 t_max: 1000000
 test_interval: 20000
-log_interval: 5000
 save_model_interval: 100000
 buffer_size: 1000000
 extra_update_on_termination: true   # L + 1 updates after an episode that terminated at L (the thesis's Ant files)

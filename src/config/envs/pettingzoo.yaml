@@ -2,6 +2,7 @@
 # with its default 3 walkers (continuous, 4 action dims each; needs the sisl extra:
 # pip install -e '.[sisl]'). Another env: env_args.env=<module> env_args.kwargs={...}.
 # Agents that leave early are masked; shared reward = sum or mean of the agents' rewards.
+extends: eight_envs   # 8 envs, 1,000 updates per round, tests every 40,000 steps
 env: pettingzoo  # str | env adapter (registry `envs`): src/envs/pettingzoo_env.py
 env_args:  # dict | passed to the env adapter
   env: pettingzoo.sisl.multiwalker_v10  # str | module whose parallel_env(**kwargs) builds the env
@@ -10,10 +11,3 @@ env_args:  # dict | passed to the env adapter
   episode_limit: 0  # int [0, inf) | 0: kwargs.max_cycles or the env's max_cycles; N: N steps
   render_mode: ''  # str | '': no rendering; else passed to parallel_env (e.g. rgb_array)
 t_max: 2000000
-batch_size_run: 8
-updates_per_round: 1000
-test_interval: 40000
-test_nepisode: 10
-log_interval: 40000
-save_model_interval: 500000
-buffer_size: 1000000

@@ -6,16 +6,9 @@
 critic_lr: 0.001
 actor_grad_norm_clip: 0.5
 critic_grad_norm_clip: 0.5
-mixer_args:
-  mixing_embed_dim: 32
-  hypernet_layers: 2
-  hypernet_embed: 32
 sigma_start: 0.5
-sigma_finish: 0.05
-sigma_anneal_time: 0
 start_steps: 10000
 learning_starts: 10000
-buffer_size: 500000
 # τ 0.001, not the thesis's 0.005: with 0.005 the mixed critic diverges here even with the rest of
 # the saved configuration (Q_tot ≈ 850 by 120k steps (the true Q a few units); docs/results.md §3).
 target_tau: 0.001

@@ -12,4 +12,3 @@ policy_delay: 1
 policy_delay_first: false
 sigma_schedule: zero
 start_steps: 0
-exploration_clock: episode   # the count at each round's start, as the saved configuration (increase_step_counter: false)

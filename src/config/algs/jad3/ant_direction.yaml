@@ -5,25 +5,18 @@
 batch_size: 256
 start_steps: 10000
 learning_starts: 10000
-sigma_start: 0.2
 sigma_finish: 0.1
 target_sigma_start: 0.5
 target_sigma_finish: 0.2
 target_noise_clip: 0.5
-policy_delay: 2
 actor_grad_norm_clip: 0.5
 critic_grad_norm_clip: 0.5
 mixer_args:
   mixing_embed_dim: 32
-  hypernet_layers: 2
-  hypernet_embed: 32
 # lr 1e-3 / 1e-3, Adam ε 1e-8, buffer 1M, σ decays from step 0 over t_max + start steps, 20 test
 # episodes (docs/thesis_configs.md §9)
 actor_lr: 0.001
-critic_lr: 0.001
 actor_optimizer_epsilon: null
 critic_optimizer_epsilon: null
 buffer_size: 1000000
-sigma_schedule: zero_plus_start
 test_nepisode: 20
-exploration_clock: episode   # the count at each round's start, as the saved configuration (increase_step_counter: false)

@@ -7,27 +7,17 @@
 # before, buffer 500k, τ 0.005, no policy delay. The 8-env rows (tests, seeding, log) are in
 # envs/swimmer.yaml.
 critic_groups: individual
-actor_lr: 0.0005
-critic_lr: 0.001
 actor_optimizer_epsilon: null
 critic_optimizer_epsilon: null
 actor_grad_norm_clip: 0.5
 critic_grad_norm_clip: 0.5
 mixer_args:
   mixing_embed_dim: 32
-  hypernet_layers: 2
-  hypernet_embed: 32
 sigma_start: 0.5
-sigma_finish: 0.05
-sigma_schedule: zero_plus_start
-sigma_anneal_time: 0
-target_sigma_start: 0.2
-target_sigma_finish: 0.05
 target_noise_clip: 0.5
 start_steps: 10000
 learning_starts: 10000
 buffer_size: 500000
-target_tau: 0.005
 policy_delay: 1
 policy_delay_first: false
 exploration_clock: step   # the count at each env step (the 2x2 configurations' counter)

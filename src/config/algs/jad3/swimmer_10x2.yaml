@@ -6,31 +6,11 @@
 # -> 0.05 from step 0 over t_max + 10,000, target σ 0.25 -> 0.05 over 4,000,000 critic updates
 # clipped at 0.5, 10,000 uniform start steps (whole rounds) and no update before, buffer 500k,
 # τ 0.005, no policy delay. The 8-env rows are in envs/swimmer_10x2.yaml.
+extends: swimmer   # algs/jad3/swimmer.yaml: the rest of the saved configuration is the same
 actor_groups: [[0], [1, 2, 3, 4, 5, 6, 7, 8, 9]]
 critic_groups: [[0], [1, 2, 3, 4, 5, 6, 7, 8, 9]]
 actor_lr: 0.001
-critic_lr: 0.001
-actor_optimizer_epsilon: null
-critic_optimizer_epsilon: null
-actor_grad_norm_clip: 0.5
-critic_grad_norm_clip: 0.5
-mixer_args:
-  mixing_embed_dim: 32
-  hypernet_layers: 2
-  hypernet_embed: 32
-sigma_start: 0.5
-sigma_finish: 0.05
-sigma_schedule: zero_plus_start
-sigma_anneal_time: 0
 target_sigma_start: 0.25
-target_sigma_finish: 0.05
 target_sigma_clock: critic_updates
 target_sigma_anneal_time: 4000000
-target_noise_clip: 0.5
-start_steps: 10000
-learning_starts: 10000
-buffer_size: 500000
-target_tau: 0.005
-policy_delay: 1
-policy_delay_first: false
 exploration_clock: episode   # the count at each round's start, as the saved configuration (increase_step_counter: false)

@@ -5,14 +5,10 @@
 # 0 over t_max + 10,000, no action penalty, 10,000 uniform start steps and no update before, buffer
 # 500k, τ 0.005. The 8-env rows (tests, seeding, log) are in envs/swimmer.yaml.
 actor_lr: 0.0005
-critic_lr: 0.001
 actor_grad_norm_clip: 0.5
 critic_grad_norm_clip: 0.5
 sigma_start: 0.2
 sigma_finish: 0.15
-sigma_schedule: zero_plus_start
-sigma_anneal_time: 0
-actions_regularization: 0.0
 start_steps: 10000
 learning_starts: 10000
 buffer_size: 500000

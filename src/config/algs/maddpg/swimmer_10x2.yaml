@@ -1,7 +1,3 @@
-# maddpg on swimmer_10x2: the method's settings as on the other MuJoCo envs here, not its
-# continuous-Pistonball defaults (algs/maddpg.yaml). The thesis's own: docs/thesis_configs.md §8.
-buffer_size: 1000000
-learning_starts: 0
-sigma_finish: 0.05
-sigma_schedule: zero
-start_steps: 0
+# maddpg on swimmer_10x2: the method's settings as on the other MuJoCo envs here (algs/maddpg/ant.yaml),
+# not its continuous-Pistonball defaults (algs/maddpg.yaml). The thesis's own: docs/thesis_configs.md §8.
+extends: ant

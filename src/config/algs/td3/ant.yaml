@@ -11,4 +11,3 @@ sigma_schedule: zero
 start_steps: 0
 target_sigma_finish: 0.2
 target_sigma_start: 0.2
-exploration_clock: episode   # the count at each round's start, as the saved configuration (increase_step_counter: false)

@@ -1,7 +1,6 @@
 # TD3 on the Ant direction experiment as the thesis ran it (configs/ant/td3_config.json of its
 # repository): batch 256, 10k uniform start steps before the first update, σ 0.2 -> 0.1 (the rest
 # is algs/td3.yaml).
-batch_size: 256
 start_steps: 10000
 learning_starts: 10000
 sigma_finish: 0.1
@@ -12,6 +11,4 @@ critic_hidden_dim: 256
 target_sigma_start: 0.2
 target_sigma_finish: 0.2
 buffer_size: 1000000
-sigma_schedule: zero_plus_start
 test_nepisode: 20
-exploration_clock: episode   # the count at each round's start, as the saved configuration (increase_step_counter: false)

@@ -13,15 +13,10 @@ updates_per_round: 0
 t_max: 1000000
 actor_hidden_dim: 256
 critic_hidden_dim: 256
-batch_size: 256
 buffer_size: 1000000
 start_steps: 25000
 learning_starts: 25000
 sigma_start: 0.5
 sigma_finish: 0.05
-sigma_schedule: zero_plus_start
-sigma_anneal_time: 0
-target_sigma_start: 0.5
 target_sigma_finish: 0.05
-policy_delay_first: true
 exploration_clock: step   # the count at each env step (the 2x2 configurations' counter)
