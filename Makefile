@@ -1,12 +1,14 @@
 # `make run`: one real training run (QMIX, 15-piston Pistonball, 100k steps) into results/.
-# `make test`: the test suite. Both create .venv and install the project on first use.
+# `make test`: the fast tier (unit, maths, config, adapters, short end-to-end runs; tests marked
+# `slow` left out). `make test-all`: every test (learning runs, Slurm, Ray, PostgreSQL included).
+# All create .venv and install the project on first use.
 VENV ?= .venv
 PY := $(VENV)/bin/python
 ALG ?= qmix
 ENV ?= pistonball
 ARGS ?=
 
-.PHONY: install run test bench
+.PHONY: install run test test-all bench
 
 $(VENV)/.installed: setup.py
 	python3 -m venv $(VENV)
@@ -21,6 +23,9 @@ run: install
 	$(PY) src/main.py --config=$(ALG) --env-config=$(ENV) $(if $(ARGS),with $(ARGS),)
 
 test: install
+	$(PY) -m pytest tests -m "not slow" --durations=25
+
+test-all: install
 	$(PY) -m pytest tests --durations=25
 
 bench: install

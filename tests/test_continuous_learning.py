@@ -41,6 +41,8 @@ from decomarl.random_policy import random_policy_tests
 
 from conftest import QUIET, make_cfg, train_in_process
 
+pytestmark = pytest.mark.slow  # learning runs
+
 RANDOM_REPEATS = 3
 
 

@@ -461,6 +461,7 @@ LEARN = {"env_args.n_pistons": N_PISTONS, "t_max": 4000, "epsilon_anneal_time": 
 MARGIN = 15.0  # above the random baseline measured here
 
 
+@pytest.mark.slow
 def test_dqn_beats_a_random_policy_on_five_pistons():
     baseline = random_return()
     cfg = make_cfg("dqn", overrides=LEARN)

@@ -85,6 +85,7 @@ def killed_and_resumed(request, tmp_path_factory):
     return {"u": u_run, "k": k_run, "r": r_run, "i": i_run, "step": step}
 
 
+@pytest.mark.slow
 def test_metrics_equal_the_uninterrupted_run(killed_and_resumed):
     d = killed_and_resumed
     u, k, r, step = read_metrics(d["u"]), read_metrics(d["k"]), read_metrics(d["r"]), d["step"]
@@ -101,6 +102,7 @@ def test_metrics_equal_the_uninterrupted_run(killed_and_resumed):
     assert any(s > step for s in r["test_return_mean"]["steps"])  # the resumed run really trained on
 
 
+@pytest.mark.slow
 def test_resume_in_place_continues_the_same_run_record(killed_and_resumed):
     """resume=<run dir>: one run record whose metrics equal the uninterrupted run's (points the
     killed run logged after its checkpoint are replaced), status COMPLETED, the resume listed."""
@@ -119,6 +121,7 @@ def test_resume_in_place_continues_the_same_run_record(killed_and_resumed):
         assert json.load(f)["seed"] == 3  # the run's own seed, not one Sacred drew for the resume
 
 
+@pytest.mark.slow
 def test_weights_equal_the_uninterrupted_run(killed_and_resumed):
     u = _tensors(_final_checkpoint(killed_and_resumed["u"])["learner"])
     r = _tensors(_final_checkpoint(killed_and_resumed["r"])["learner"])
@@ -127,6 +130,7 @@ def test_weights_equal_the_uninterrupted_run(killed_and_resumed):
         assert torch.equal(u[key], r[key]), key
 
 
+@pytest.mark.slow
 def test_checkpoint_holds_buffer_and_generators(killed_and_resumed):
     d = killed_and_resumed
     ckpt = torch.load(os.path.join(d["k"], "models", str(d["step"]), "checkpoint.pt"), weights_only=True)

@@ -24,6 +24,8 @@ from decomarl.envs.pistonball import PistonballEnv
 
 from conftest import make_cfg, random_pistonball_return, train_in_process
 
+pytestmark = pytest.mark.slow  # learning runs
+
 N_PISTONS = 5
 TEST_SEEDS = range(1_000_000, 1_000_025)
 RANDOM_RETURN_MEASURED = 38.0   # random policy, 5 pistons, mean over 3 RNG streams x 4 rollouts x 25 seeds

@@ -261,6 +261,7 @@ def _fixed_policy_return(policy, rollouts: int = 1) -> float:
 
 
 
+@pytest.mark.slow
 def test_learns_on_small_pistonball_and_clearly_beats_a_random_policy():
     """3000 steps (ε 1 -> 0.05 over 1500, settings above): the greedy test return must pass
     halfway between a random policy (≈ 40, measured here) and ≈ 97. The pass mark (≈ 69) also

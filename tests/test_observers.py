@@ -145,6 +145,7 @@ def cli_runs(pg_url, tmp_path_factory):
             "dead_cwd": str(dead_cwd)}
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kind", ["postgresql", "sqlite"])
 def test_runs_started_at_once_get_one_sql_record_each(cli_runs, kind):
     if kind not in cli_runs["batches"]:
@@ -172,6 +173,7 @@ def test_runs_started_at_once_get_one_sql_record_each(cli_runs, kind):
         assert files["records"]["stores"]["sql"].startswith(kind)
 
 
+@pytest.mark.slow
 def test_resumed_run_continues_its_sql_record(cli_runs):
     b = cli_runs["batches"][cli_runs["resumed"]]
     rc, rows = b["resumed"]
@@ -200,6 +202,7 @@ def new_database(url: str, name: str) -> str:
     return sa.make_url(url).set(database=name).render_as_string(hide_password=False)
 
 
+@pytest.mark.slow
 def test_long_host_and_source_paths_fit_postgresql_columns(pg_url, tmp_path):
     """PostgreSQL enforces Sacred's column widths (host names, CPU, OS, base_dir: 16-64 characters):
     the sql observer cuts longer values instead of failing the run at its start."""
@@ -337,6 +340,7 @@ def test_missing_database_package_names_the_extra(tmp_path, monkeypatch, capsys)
     assert os.listdir(tmp_path) == []
 
 
+@pytest.mark.slow
 def test_dead_database_urls_end_the_cli_with_one_line(cli_runs):
     """The same contract from ``src/main.py`` itself (no warning lines beside the error)."""
     for key, (rc, err, needles) in cli_runs["dead"].items():

@@ -9,7 +9,11 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 from conftest import read_metrics, read_run, sacred_run_dirs
+
+pytestmark = pytest.mark.slow  # a two-node Ray cluster and sweeps on it
 
 pytest_plugins = ["servers"]  # the ray_cluster fixture
 

@@ -106,6 +106,7 @@ def single_runs(tmp_path_factory):
     return out
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("alg", list(RUNS))
 def test_seeds_write_one_ordinary_run_per_seed(alg, single_runs, tmp_path):
     """Replica by replica (QMIX always, JAD3 with ``replica_update: each``, the CPU default): each
@@ -122,6 +123,7 @@ def test_seeds_write_one_ordinary_run_per_seed(alg, single_runs, tmp_path):
         assert curves(run_dir) == single_runs[(alg, seed)]
 
 
+@pytest.mark.slow
 def test_seeds_with_the_joint_update_match_their_single_runs_to_float_tolerance(single_runs, tmp_path):
     """JAD3's replicas share one vmapped update: the first log window agrees to float precision
     (later the tiny differences change which actions are taken and the curves part)."""
@@ -150,6 +152,7 @@ def interrupted_seed_runs(tmp_path, long: list[str]) -> list[str]:
     return dirs
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("together", [True, False], ids=["resumed_together", "resumed_alone"])
 def test_sigterm_stops_every_seed_and_the_runs_resume_exactly(together, tmp_path):
     long = [*RUNS["qmix"], "t_max=2000", "save_model=True", "save_model_interval=250"]

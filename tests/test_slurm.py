@@ -15,6 +15,8 @@ from pathlib import Path
 import pytest
 from conftest import read_metrics, read_run, sacred_run_dirs
 
+pytestmark = pytest.mark.slow  # a one-node Slurm cluster and sweeps on it
+
 pytest_plugins = ["servers"]  # the slurm_cluster fixture
 
 TINY = ["env_args.n_pistons=3", "batch_size=2", "test_nepisode=2", "use_tensorboard=False"]

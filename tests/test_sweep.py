@@ -88,6 +88,7 @@ def test_slurm_time_limits_in_minutes(text, minutes):
     assert parse_time(text) == minutes
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(shutil.which("sbatch") is None, reason="needs Slurm's sbatch on PATH (tests/servers.py installs it)")
 def test_gpus_per_task_reaches_the_job_script(tmp_path):
     import argparse

@@ -257,6 +257,7 @@ def random_return(rollouts: int = 2, seed: int = 0) -> float:
 
 
 
+@pytest.mark.slow
 def test_transf_qmix_beats_random_policy():
     baseline = random_return()
     cfg = make_cfg("transf_qmix", overrides=LEARN)
