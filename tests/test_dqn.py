@@ -386,6 +386,7 @@ def _checkpoint(run_dir: str, step: int) -> dict:
     return torch.load(os.path.join(run_dir, "models", str(step), "checkpoint.pt"), weights_only=True)
 
 
+@pytest.mark.slow
 def test_resumed_run_equals_the_uninterrupted_one(tmp_path):
     """Resuming from the middle checkpoint gives bit-identical weights, optimiser, target net and
     running statistics at the end (the buffer and every generator are checkpointed)."""

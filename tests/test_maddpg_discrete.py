@@ -279,6 +279,7 @@ def test_learns_on_small_pistonball_and_clearly_beats_a_random_policy():
 
 
 # ------------------------------------------------------------------------------- src/main.py
+@pytest.mark.slow
 @pytest.mark.parametrize("exploration", ["gumbel", "epsilon"])
 def test_main_runs_both_exploration_modes(exploration, tmp_path):
     results = tmp_path / "res"
