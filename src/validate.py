@@ -10,10 +10,11 @@ import tempfile
 from typing import Any, Mapping
 
 from .config_view import FrozenConfig
+from .contracts import check_fit
 from .envs.base import EnvInfo
 from .errors import CheckpointError, ConfigError
 from .modules.grouping import AgentGroups
-from .registry import agents, controllers, envs, learners, mixers, runners
+from .registry import agents, buffers, controllers, envs, learners, mixers, runners
 from .runners.make_env import make_env
 from .utils.checkpoint import check_fits, check_meta, load_checkpoint, run_meta
 from .utils.device import resolve_device
@@ -29,12 +30,8 @@ def validate(cfg: Mapping[str, Any], alg_name: str = "", here: bool = True) -> N
     for key, reg in (("agent", agents), ("actor", agents), ("mixer", mixers)):
         if cfg.get(key):
             _known(key, cfg[key], reg)
-    env_cls, learner_cls = envs.get(cfg["env"]), learners.get(cfg["learner"])
-    env_type = env_cls.action_type_for(cfg.get("env_args") or {})
-    needs = getattr(learner_cls, "action_type", None)
-    if needs and needs != env_type:
-        raise ConfigError(f"--config={alg_name}: learner '{cfg['learner']}' needs {needs} actions, but env "
-                          f"'{cfg['env']}' with these env_args has {env_type} actions")
+    learner_cls = learners.get(cfg["learner"])
+    check_components_fit(cfg, alg_name)
     _related_keys(cfg, here)
     if hasattr(learner_cls, "check_config"):  # a learner's own constraints (e.g. JAD3's joint update needs a mixer)
         try:
@@ -64,6 +61,19 @@ def validate(cfg: Mapping[str, Any], alg_name: str = "", here: bool = True) -> N
         check_checkpoint(frozen, info, str(cfg["checkpoint_path"]), int(cfg.get("load_step", 0)), "checkpoint_path")
     elif cfg.get("transfer_from"):
         check_transfer(frozen, info, str(cfg["transfer_from"]), int(cfg.get("load_step", 0)))
+
+
+def check_components_fit(cfg: Mapping[str, Any], alg_name: str = "") -> None:
+    """The learner's declared needs (``contracts``) against what the env, controller, runner and
+    buffer declare, before anything is built."""
+    learner_cls = learners.get(cfg["learner"])
+    env_type = envs.get(cfg["env"]).action_type_for(cfg.get("env_args") or {})
+    buffer_cls = buffers.get(learner_cls.buffer)
+    try:
+        check_fit(cfg, env_type, learner_cls, controllers.get(cfg["mac"]), runners.get(cfg["runner"]), buffer_cls,
+                  {name: runners.get(name) for name in runners.names()})
+    except ValueError as e:
+        raise ConfigError(f"--config={alg_name}: {e}" if alg_name else str(e)) from None
 
 
 def _related_keys(cfg: Mapping[str, Any], here: bool = True) -> None:

@@ -72,6 +72,8 @@ class EpisodeBuffer:
     """Ring buffer of ``capacity`` episodes on ``device``, sampled uniformly (the episode lengths
     and the sampling generator stay on the CPU)."""
 
+    stores = "episode"  # contracts.Buffer: what the episode runner collects
+
     def __init__(self, info: EnvInfo, capacity: int, seed: int = 0, obs_dim: int | None = None,
                  device: torch.device | str = "cpu") -> None:
         T, N = info.episode_limit, info.n_agents

@@ -60,6 +60,8 @@ class TransitionBuffer:
     """Ring buffer of ``capacity`` transitions on ``device``, sampled uniformly with replacement
     (the sampling generator stays on the CPU)."""
 
+    stores = "transition"  # contracts.Buffer: what the parallel runner collects
+
     def __init__(self, info: EnvInfo, capacity: int, seed: int = 0, obs_dim: int | None = None,
                  device: torch.device | str = "cpu") -> None:
         F, N, A = obs_dim or info.obs_shape, info.n_agents, info.n_actions

@@ -27,6 +27,10 @@ def add_agent_id(x: torch.Tensor, n_agents: int) -> torch.Tensor:
 
 @controllers.register("continuous")
 class ContinuousController(nn.Module):
+    """Deterministic actors (``actor_groups`` sharing) with Gaussian exploration, actions in the env's bounds."""
+
+    action_type, output = "continuous", "actions"  # contracts.Controller
+
     def __init__(self, info: EnvInfo, cfg: Any) -> None:
         super().__init__()
         self.n_agents, self.action_dim = info.n_agents, info.n_actions

@@ -20,6 +20,8 @@ from ..utils.schedules import LinearSchedule
 class DiscreteController(nn.Module):
     """All agents in one batched network; input = obs [+ one-hot last action] [+ one-hot agent id]."""
 
+    action_type, output = "discrete", "agent_q"  # contracts.Controller
+
     def __init__(self, info: EnvInfo, cfg: Any) -> None:
         super().__init__()
         self.n_agents, self.n_actions = info.n_agents, info.n_actions

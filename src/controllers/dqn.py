@@ -63,6 +63,8 @@ def check_joint_fits(n_joint: int, input_dim: int, cfg: Any, what: str = "", lim
 class DQNController(nn.Module):
     """One agent: its observation (the global state) -> Q(s, ·) over ``info.n_actions`` joint actions."""
 
+    action_type, output = "discrete", "joint_q"  # contracts.Controller
+
     def __init__(self, info: EnvInfo, cfg: Any) -> None:
         super().__init__()
         if info.n_agents != 1 or not info.discrete:

@@ -29,6 +29,8 @@ EXPLORATION_MODES = ("gumbel", "epsilon")
 class GumbelController(DiscreteController):
     """All agents' actors in one batched GRU network (``agent_groups`` sharing); outputs logits."""
 
+    output = "agent_logits"  # contracts.Controller
+
     def __init__(self, info: EnvInfo, cfg: Any) -> None:
         super().__init__(info, cfg)
         if cfg.exploration not in EXPLORATION_MODES:

@@ -70,8 +70,9 @@ def saturated_fraction(z: torch.Tensor) -> float:
 
 
 class ActorCriticLearner:
-    action_type = "continuous"
-    buffer = "transition"
+    # contracts.Learner: what it needs from the env, controller, buffer and mixer
+    action_type, buffer, controller_output = "continuous", "transition", "actions"
+    needs_mixer, single_agent = "optional", None
     n_approx = 1
     # weights that fit another number of agents (utils/transfer.py); the mixer is sized by the count
     transferable = {"mac": "actor_groups", "target_mac": "actor_groups",

@@ -55,6 +55,7 @@ from ..envs.base import EnvInfo
 from ..envs.single_agent_view import joint_size
 from ..registry import envs, learners
 from ..utils.running_stats import RunningMeanStd
+from .discrete_base import DiscreteLearner
 from .targets import TargetUpdater, adam, grad_step, td_target
 
 
@@ -88,9 +89,9 @@ def _fits(n_joint: int, input_dim: int, cfg: Mapping[str, Any]) -> bool:
 
 
 @learners.register("dqn")
-class DQNLearner:
-    action_type = "discrete"
-    buffer = "transition_discrete"
+class DQNLearner(DiscreteLearner):
+    # contracts.Learner: one agent acting for all (single_agent_view), Q over the joint action
+    buffer, controller_output, single_agent = "transition_discrete", "joint_q", True
     transferable: dict[str, str] = {}  # one joint-action network, sized by the agent count: nothing transfers
 
     @classmethod
@@ -203,19 +204,6 @@ class DQNLearner:
             stats["return_std"] = float(self.return_scale())
         return stats
 
-    def state_dict(self) -> dict:
-        d = {"mac": self.mac.state_dict(), "target_agent": self.target_agent.state_dict(),
-             "optimiser": self.optimiser.state_dict(), "n_updates": self.n_updates}
-        for name in ("reward_stats", "return_stats"):
-            if getattr(self, name) is not None:
-                d[name] = getattr(self, name).state_dict()
-        return d
-
-    def load_state_dict(self, d: dict) -> None:
-        self.mac.load_state_dict(d["mac"])
-        self.target_agent.load_state_dict(d["target_agent"])
-        self.optimiser.load_state_dict(d["optimiser"])
-        self.n_updates = d["n_updates"]
-        for name in ("reward_stats", "return_stats"):
-            if getattr(self, name) is not None:
-                getattr(self, name).load_state_dict(d[name])
+    def checkpointed(self) -> dict[str, Any]:
+        return {"mac": self.mac, "target_agent": self.target_agent, "optimiser": self.optimiser,
+                "reward_stats": self.reward_stats, "return_stats": self.return_stats}

@@ -28,6 +28,7 @@ def own_action_joint(buffer_actions: torch.Tensor, policy_actions: torch.Tensor)
 
 @learners.register("maddpg")
 class MADDPGLearner(ActorCriticLearner):
+    needs_mixer = "none"  # one central critic of all actions
     transferable = {"mac": "actor_groups", "target_mac": "actor_groups"}  # the central critic reads all N actions
 
     def build_critic(self, mac: Any, info: EnvInfo, cfg: Any) -> tuple[nn.Module, None]:

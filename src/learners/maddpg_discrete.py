@@ -27,6 +27,7 @@ from ..envs.base import EnvInfo
 from ..registry import critics, learners
 from ..utils.device import device_of
 from .maddpg import own_action_joint
+from .discrete_base import DiscreteLearner
 from .targets import TargetUpdater, adam, grad_step, masked_mse, td_lambda_target
 
 
@@ -36,9 +37,9 @@ def greedy_one_hot(logits: torch.Tensor, avail: torch.Tensor) -> torch.Tensor:
 
 
 @learners.register("maddpg_discrete")
-class MADDPGDiscreteLearner:
-    action_type = "discrete"
-    buffer = "episode"
+class MADDPGDiscreteLearner(DiscreteLearner):
+    # contracts.Learner: Gumbel-softmax actors on whole episodes, one central critic (no mixer)
+    buffer, controller_output = "episode", "agent_logits"
     transferable = {"mac": "agent_groups", "target_mac": "agent_groups"}  # the central critic reads all N actions
 
     def __init__(self, mac: Any, info: EnvInfo, cfg: Any) -> None:
@@ -110,15 +111,7 @@ class MADDPGDiscreteLearner:
                 "logit_spread": float((spread * mask).sum() / n)}
 
     # --- checkpoints -----------------------------------------------------------------------------
-    def _modules(self) -> dict[str, Any]:
+    def checkpointed(self) -> dict[str, Any]:
         return {"mac": self.mac, "target_mac": self.target_mac, "critic": self.critic,
                 "target_critic": self.target_critic, "actor_optimiser": self.actor_optimiser,
                 "critic_optimiser": self.critic_optimiser}
-
-    def state_dict(self) -> dict:
-        return {**{k: m.state_dict() for k, m in self._modules().items()}, "n_updates": self.n_updates}
-
-    def load_state_dict(self, d: dict) -> None:
-        for k, m in self._modules().items():
-            m.load_state_dict(d[k])
-        self.n_updates = d["n_updates"]

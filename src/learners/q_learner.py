@@ -27,13 +27,14 @@ from ..envs.base import EnvInfo
 from ..registry import learners, mixers
 from ..utils.device import device_of
 from ..utils.running_stats import RunningMeanStd
+from .discrete_base import DiscreteLearner
 from .targets import TargetUpdater, adam, grad_step, masked_mse, td_lambda_target, td_target
 
 
 @learners.register("q_learner")
-class QLearner:
-    action_type = "discrete"
-    buffer = "episode"
+class QLearner(DiscreteLearner):
+    # contracts.Learner: recurrent agents' Q-values on whole episodes, mixed (QMIX, VDN) or not (IQL)
+    buffer, controller_output, needs_mixer = "episode", "agent_q", "optional"
     # weights that fit another number of agents (utils/transfer.py); the mixer is sized by the count
     transferable = {"mac": "agent_groups", "target_mac": "agent_groups"}
 
@@ -125,25 +126,9 @@ class QLearner:
             return td_lambda_target(reward, terminated, filled, next_q, self.cfg.gamma, self.td_lambda)
         return td_target(reward, terminated, next_q, self.cfg.gamma)
 
-    def state_dict(self) -> dict:
-        d = {"mac": self.mac.state_dict(), "target_mac": self.target_mac.state_dict(),
-             "optimiser": self.optimiser.state_dict(), "n_updates": self.n_updates}
-        if self.mixer is not None:
-            d["mixer"], d["target_mixer"] = self.mixer.state_dict(), self.target_mixer.state_dict()
-        if self.reward_stats is not None:
-            d["reward_stats"] = self.reward_stats.state_dict()
-        return d
-
-    def load_state_dict(self, d: dict) -> None:
-        self.mac.load_state_dict(d["mac"])
-        self.target_mac.load_state_dict(d["target_mac"])
-        self.optimiser.load_state_dict(d["optimiser"])
-        self.n_updates = d["n_updates"]
-        if self.mixer is not None:
-            self.mixer.load_state_dict(d["mixer"])
-            self.target_mixer.load_state_dict(d["target_mixer"])
-        if self.reward_stats is not None:
-            self.reward_stats.load_state_dict(d["reward_stats"])
+    def checkpointed(self) -> dict[str, Any]:
+        return {"mac": self.mac, "target_mac": self.target_mac, "optimiser": self.optimiser,
+                "mixer": self.mixer, "target_mixer": self.target_mixer, "reward_stats": self.reward_stats}
 
 
 def _build_mixer(info: EnvInfo, cfg: Any) -> Any:

@@ -31,6 +31,7 @@ def summarise_tests(returns: list[float], lengths: list[int]) -> dict[str, float
 
 @runners.register("episode")
 class EpisodeRunner:
+    collects = "episode"  # contracts.Runner: one whole episode per round
     """A training env (seeded once with the run seed) and a separate test env."""
 
     def __init__(self, cfg: Any) -> None:

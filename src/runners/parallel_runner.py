@@ -35,6 +35,7 @@ def returns_to_go(rewards: list[np.ndarray], ids: list[np.ndarray], n_envs: int,
 
 @runners.register("parallel")
 class ParallelRunner:
+    collects = "transition"  # contracts.Runner: transitions of batch_size_run envs per round
     def __init__(self, cfg: Any) -> None:
         self.cfg = cfg
         self.n_envs = int(cfg.batch_size_run)
