@@ -52,5 +52,5 @@ lr: 0.001                # float (0, inf) | learning rate
 optimizer_epsilon: 1.0e-8 # float (0, inf) | Adam's ε (PyTorch's default); continuous methods: actor_/critic_optimizer_epsilon override it
 grad_norm_clip: 0.5      # float (0, inf) | max gradient norm
 keep_freed_memory: true  # bool | keep freed memory mapped (glibc mallopt): ~75x fewer page faults, ~1.2x faster QMIX update (bench/allocator.py)
-device: cpu              # str | cpu, cuda, cuda:<index> or auto (a GPU if torch sees one): where learners, replay buffers and the acting forward run; envs and random generators stay on the CPU (README: On a GPU)
+device: cpu              # str | cpu, cuda, cuda:<index> or auto (a GPU if torch sees one): where learners, replay buffers and the acting forward run; envs and random generators stay on the CPU (docs/usage.md: On a GPU)
 torch_threads: 1         # int [1, 256] | 1 when runs share the cores; 2 makes one continuous run alone ~1.2x faster (docs/performance.md)
