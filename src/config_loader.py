@@ -2,10 +2,10 @@
 default.yaml <- envs/<env>.yaml <- algs/<alg>.yaml [<- algs/<alg>/<env>.yaml] <- overrides.
 
 Any of these YAML files may name the files it builds on (``extends: facmac`` or
-``extends: [mujoco, swimmer]``): those are merged first, in the order given, each with its own
-bases before it (a file reached twice is merged once, at its first place). A name is looked up
+``extends: [pistonball, eight_envs]``): those are merged first, in the order given, each with its
+own bases before it (a file reached twice is merged once, at its first place). A name is looked up
 beside the file, then in ``config/<kind>/`` and then in ``config/profiles/`` (shared settings that
-are not a runnable alg or env themselves, e.g. ``profiles/mujoco.yaml``).
+are not a runnable alg or env themselves, e.g. ``profiles/mamujoco.yaml``).
 
 ``algs/<alg>/<env>.yaml``, when it exists, holds an algorithm's settings tuned for one env (the
 thesis tuned per task: the alg YAML holds its continuous-Pistonball settings, and e.g.
@@ -23,10 +23,7 @@ from typing import Any, Mapping
 import yaml
 
 from .config_schema import KeySpec, Range, Schema, SchemaError, schema_of
-from .errors import ConfigError
-
-__all__ = ["ConfigError", "available", "build_config", "layer_paths", "load_layers", "merge", "read_yaml",
-           "schema"]
+from .errors import ConfigError  # noqa: F401 - raised here, and imported from here by callers
 
 CONFIG_DIR = os.path.join(os.path.dirname(os.path.abspath(__file__)), "config")
 
