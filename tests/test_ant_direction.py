@@ -311,6 +311,7 @@ def test_bad_env_args_exit_2_from_main(update, needle, tmp_path):
     assert not (tmp_path / "res").exists()
 
 
+@pytest.mark.slow
 def test_jad3_trains_and_evaluates_with_and_without_the_rotation(tmp_path):
     res = tmp_path / "res"
     common = ["env_args.max_episode_steps=100", "test_nepisode=2", "use_tensorboard=False", "use_tqdm=False",

@@ -216,6 +216,7 @@ def _wait_for(predicate, proc, timeout: float = 240.0) -> None:
         time.sleep(0.05)
 
 
+@pytest.mark.slow
 def test_sigterm_saves_a_checkpoint_and_ends_interrupted(tmp_path):
     res = tmp_path / "res"
     proc = start_main([*SMALL_QMIX, "t_max=100000", "test_interval=300", "log_interval=300",
@@ -249,6 +250,7 @@ def test_sigterm_while_the_run_sets_up_ends_interrupted_not_running(tmp_path):
     assert read_run(run)["status"] == "INTERRUPTED"
 
 
+@pytest.mark.slow
 def test_kill_9_keeps_metrics_up_to_the_last_log_interval(tmp_path):
     res = tmp_path / "res"
     proc = start_main([*SMALL_QMIX, "t_max=100000", "test_interval=100000", "log_interval=200",

@@ -128,6 +128,7 @@ def swimmer_run(tmp_path_factory) -> str:
                         "buffer_size=100", "compile=False", "save_buffer=False"])
 
 
+@pytest.mark.slow
 def test_swimmer_gif_through_offscreen_gl(swimmer_run, tmp_path):
     """MuJoCo frames through EGL (OSMesa where EGL fails), chosen in a child process on the first frame
     (MuJoCo's software rendering takes ~0.3 s a 480 x 480 frame on a busy CPU: one short episode)."""
@@ -148,6 +149,7 @@ def test_swimmer_gif_through_offscreen_gl(swimmer_run, tmp_path):
     assert len({f[40:].tobytes() for f in frames}) == 7  # below the label too, every frame differs
 
 
+@pytest.mark.slow
 def test_no_offscreen_gl_is_one_line_naming_what_to_install(swimmer_run, tmp_path):
     env = {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "PYOPENGL_PLATFORM")}
     env["__EGL_VENDOR_LIBRARY_FILENAMES"] = str(tmp_path / "none.json")  # libglvnd finds no EGL driver

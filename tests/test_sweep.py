@@ -192,6 +192,7 @@ def test_shipped_recipes_pass_the_config_check():
 
 
 # ------------------------------------------------------------------------------------ runs
+@pytest.mark.slow
 def test_a_failed_run_is_listed_with_the_command_that_reruns_exactly_it(tmp_path):
     """lr=1e6 makes QMIX's loss non-finite at once (the run FAILS); lr=0.001 completes."""
     res = tmp_path / "res"
@@ -223,6 +224,7 @@ def test_a_failed_run_is_listed_with_the_command_that_reruns_exactly_it(tmp_path
     assert len(failed_logs) == 2 and failed_logs[1] == failed_logs[0] + ".1"
 
 
+@pytest.mark.slow
 def test_a_recipe_step_starts_from_the_run_dirs_of_an_earlier_step(tmp_path):
     """Step ``evaluate`` (4 pistons) evaluates the agent weights of step ``train`` (3 pistons)
     of the same seed, also when train's seeds ran in one process (``--seeds-per-job 2``);
@@ -274,6 +276,7 @@ def _alive_with(tag: str) -> list[int]:
     return pids
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
 def test_a_stopped_sweep_stops_its_runs_with_a_checkpoint(tmp_path, signum):
     """Ctrl-C or SIGTERM to the sweep: the running run gets SIGTERM, saves a checkpoint and ends
@@ -350,6 +353,7 @@ def test_a_job_started_again_resumes_the_runs_it_can_and_starts_the_others(runs,
     assert sorted(read_run_dirs(state)) == sorted([*done, *got_resume])
 
 
+@pytest.mark.slow
 def test_a_packed_run_stopped_and_started_again_resumes_both_seeds_in_one_process(tmp_path):
     """``--seeds-per-job 2``: one process trains seeds 1 and 2; stopped (as a requeue stops it), the
     job started again resumes both run dirs together and they complete."""
