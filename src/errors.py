@@ -6,7 +6,13 @@
 """
 from __future__ import annotations
 
-from sacred.utils import SacredInterrupt
+import warnings
+
+# Sacred imports pkg_resources, whose deprecation warning would break the one-line error contract of
+# every command that reads a config (they all import ConfigError from here first)
+warnings.filterwarnings("ignore", message="pkg_resources is deprecated", category=UserWarning)
+
+from sacred.utils import SacredInterrupt  # noqa: E402 - after the filter
 
 
 class ConfigError(ValueError):
