@@ -386,6 +386,7 @@ def _checkpoint(run_dir: str, step: int) -> dict:
     return torch.load(os.path.join(run_dir, "models", str(step), "checkpoint.pt"), weights_only=True)
 
 
+@pytest.mark.slow
 def test_resumed_run_equals_the_uninterrupted_one(tmp_path):
     """Resuming from the middle checkpoint gives bit-identical weights, optimiser, target net and
     running statistics at the end (the buffer and every generator are checkpointed)."""
@@ -461,6 +462,7 @@ LEARN = {"env_args.n_pistons": N_PISTONS, "t_max": 4000, "epsilon_anneal_time": 
 MARGIN = 15.0  # above the random baseline measured here
 
 
+@pytest.mark.slow
 def test_dqn_beats_a_random_policy_on_five_pistons():
     baseline = random_return()
     cfg = make_cfg("dqn", overrides=LEARN)
