@@ -10,7 +10,8 @@ A key is declared by the first YAML layer that sets it (``default.yaml``, ``envs
     env_args:                # dict | passed to the env adapter (children declared below)
 
 Types: ``int``, ``float`` (an int is accepted), ``bool``, ``str``, ``strs`` (a name or a list of
-names), ``list``, ``groups`` (``shared``, ``individual`` or lists of agent indices), ``dict`` (a
+names), ``list``, ``groups`` (``shared``, ``individual`` or lists of agent indices), ``parts`` (a
+name, an int or a list of lists of ints: the adapter checks which it takes), ``dict`` (a
 mapping whose children are declared below it), ``map`` (a free mapping, e.g. kwargs for an
 upstream constructor) and ``{a, b}`` (one of these strings). ``?`` after the type admits null. The
 range is an interval: ``[lo, hi]``, ``(lo, hi)``, with ``inf``.
@@ -31,7 +32,7 @@ from dataclasses import dataclass, field
 from typing import Any, Iterable, Mapping
 
 DIRECTIVES = ("extends",)  # loader keys, not config keys: ``extends: facmac`` merges algs/facmac.yaml first
-TYPES = ("int", "float", "bool", "str", "strs", "list", "groups", "dict", "map")
+TYPES = ("int", "float", "bool", "str", "strs", "list", "groups", "parts", "dict", "map")
 _SPEC = re.compile(r"^(?P<type>[a-z]+|\{[^}]*\})(?P<null>\?)?\s*"
                    r"(?P<range>[\[(]\s*[^,\])]+\s*,\s*[^\])]+\s*[\])])?\s*\|\s*(?P<doc>.*)$")
 _LINE = re.compile(r"^(?P<indent> *)(?P<key>[A-Za-z_][A-Za-z0-9_]*)\s*:(?P<rest>.*)$")
@@ -100,6 +101,7 @@ class KeySpec:
             "strs": lambda v: isinstance(v, str) or (isinstance(v, (list, tuple)) and all(isinstance(x, str) for x in v)),
             "list": lambda v: isinstance(v, (list, tuple)),
             "groups": _groups_ok,
+            "parts": lambda v: isinstance(v, str) or _groups_ok(v) or (isinstance(v, int) and not isinstance(v, bool)),
             "dict": lambda v: isinstance(v, Mapping),
             "map": lambda v: isinstance(v, Mapping),
         }[t](value)

@@ -4,10 +4,16 @@ env_args:
 
 * ``id``: a Gymnasium env id (``HalfCheetah-v5``, ``Swimmer-v5``, ``Pendulum-v1``, ...), made with
   ``gymnasium.make(id, **kwargs)``.
-* ``partition``: null = one action dimension per agent, in the env's order; else a list of
-  non-empty lists of action indices (into the flattened action vector), every index exactly once.
-  Agent ``i`` controls the dims ``partition[i]``, in the order listed.
-* ``obs_slices``: null = every agent observes the full (flattened) observation; else one list of
+* ``partition``: ``per_dim`` (or null) = one action dimension per agent, in the env's order;
+  ``auto`` (MuJoCo envs) = one agent per limb of the robot's kinematic tree, the root body's own
+  actuators an agent of their own (``body_partition`` says how; docs/partitions.md lists what it
+  gives per robot); an int ``k`` = k agents of contiguous dims, as equal as possible (the first
+  ``n % k`` one dim larger); else a list of non-empty lists of action indices (into the flattened
+  action vector), every index exactly once. Agent ``i`` controls the dims ``partition[i]``, in the
+  order listed.
+* ``obs_slices``: null = every agent observes the full (flattened) observation; ``auto`` (the
+  Gymnasium MuJoCo robots whose observation layout ``body_partition.OBS_LAYOUTS`` knows) = each
+  agent its own joints' positions and velocities, then the root body's; else one list of
   observation indices per agent. Agents with fewer indices get zeros after theirs (``obs_shape``
   is the longest list).
 * ``kwargs``: a mapping passed to ``gymnasium.make`` (e.g. ``ctrl_cost_weight``, ``xml_file``).
@@ -46,6 +52,7 @@ import gymnasium
 import numpy as np
 
 from ..registry import envs
+from . import body_partition
 from .base import EnvInfo, MultiAgentEnv, check_env_args, generator_state, set_generator_state
 from .headless import pygame_frame, rgb_frame, use_offscreen_gl
 
@@ -76,6 +83,34 @@ def make_gym_env(env_id: Any, kwargs: Mapping[str, Any] | None, max_episode_step
         raise ValueError(f"env_args.kwargs: gymnasium.make({env_id!r}) rejects them: {_line(e)}") from None
     except (err.Error, ImportError, ModuleNotFoundError) as e:
         raise ValueError(f"env_args.id: cannot make {env_id!r}: {_line(e)}") from None
+
+
+def contiguous_partition(k: int, n_dims: int) -> list[list[int]]:
+    """``k`` agents of contiguous action dims, as equal as possible (the first ``n_dims % k`` one larger)."""
+    if not 1 <= k <= n_dims:
+        raise ValueError(f"env_args.partition: {k} agents for {n_dims} action dims; expected 1..{n_dims}")
+    return [a.tolist() for a in np.array_split(np.arange(n_dims), k)]
+
+
+def resolve_partition(partition: Any, n_dims: int, env: gymnasium.Env, env_id: str) -> list[list[int]]:
+    """``partition`` as lists of action indices: a name (``per_dim``, ``auto``), an int k or lists."""
+    key = "env_args.partition"
+    if partition is None or partition == "per_dim":
+        return [[j] for j in range(n_dims)]
+    if partition == "auto":
+        model = body_partition.mujoco_model(env)
+        if model is None:
+            raise ValueError(f"{key}: auto needs a MuJoCo env and {env_id} is not one; "
+                             f"use per_dim, a number of agents or lists of action indices")
+        return body_partition.limb_partition(model)[0]
+    if isinstance(partition, str) and partition.strip().isdigit():
+        partition = int(partition)
+    if isinstance(partition, (int, np.integer)) and not isinstance(partition, bool):
+        return contiguous_partition(int(partition), n_dims)
+    if isinstance(partition, str):
+        raise ValueError(f"{key}: unknown name {partition!r}; expected auto, per_dim, a number of agents "
+                         f"or lists of action indices")
+    return check_partition(partition, n_dims)
 
 
 def check_partition(partition: Any, n_dims: int) -> list[list[int]]:
@@ -138,8 +173,8 @@ class GymSplitEnv(MultiAgentEnv):
     action_types = ("continuous",)
     ARGS = ("id", "partition", "obs_slices", "kwargs", "max_episode_steps", "render_mode")
 
-    def __init__(self, id: str = "HalfCheetah-v5", partition: Sequence[Sequence[int]] | None = None,  # noqa: A002
-                 obs_slices: Sequence[Sequence[int]] | None = None, kwargs: Mapping[str, Any] | None = None,
+    def __init__(self, id: str = "HalfCheetah-v5", partition: str | int | Sequence[Sequence[int]] | None = None,  # noqa: A002
+                 obs_slices: str | Sequence[Sequence[int]] | None = None, kwargs: Mapping[str, Any] | None = None,
                  max_episode_steps: int = 0, render_mode: str | None = "", **unknown: Any) -> None:
         check_env_args("gym_split", unknown, self.ARGS)
         if isinstance(max_episode_steps, bool) or not isinstance(max_episode_steps, int) or max_episode_steps < 0:
@@ -169,7 +204,7 @@ class GymSplitEnv(MultiAgentEnv):
         if not (np.isfinite(low).all() and np.isfinite(high).all()):
             raise ValueError(f"env_args.id: {self.id}'s action bounds are not all finite; gym_split needs bounded dims")
 
-        self.partition = check_partition(partition, n_dims)
+        self.partition = resolve_partition(partition, n_dims, env, self.id)
         self.n_agents = len(self.partition)
         self._act_dims = [len(g) for g in self.partition]
         self.n_actions = max(self._act_dims)
@@ -187,6 +222,8 @@ class GymSplitEnv(MultiAgentEnv):
 
         self._obs_space = env.observation_space
         self.state_shape = int(spaces.flatdim(self._obs_space))
+        if obs_slices == "auto":
+            obs_slices = body_partition.joint_obs_slices(env, self.partition)
         self.obs_slices = check_obs_slices(obs_slices, self.n_agents, self.state_shape)
         self.obs_shape = self.state_shape if self.obs_slices is None else max(len(s) for s in self.obs_slices)
 

@@ -5,8 +5,8 @@
 env: gym_split  # str | env adapter (registry `envs`): src/envs/gym_split.py
 env_args:  # dict | passed to the env adapter
   id: HalfCheetah-v5  # str | Gymnasium env id, made with gymnasium.make(id, **kwargs)
-  partition: null  # list? | null: one action dim per agent; else one list of action indices per agent, every index exactly once, e.g. [[0, 1, 2], [3, 4, 5]]
-  obs_slices: null  # list? | null: every agent sees the full observation; else one list of observation indices per agent (zero-padded to the longest)
+  partition: per_dim  # parts? | per_dim (or null): one action dim per agent; auto: one agent per limb of the MuJoCo robot (docs/partitions.md); k: k agents of contiguous dims; else one list of action indices per agent, every index exactly once, e.g. [[0, 1, 2], [3, 4, 5]]
+  obs_slices: null  # parts? | null: every agent sees the full observation; auto: its own joints' qpos/qvel then the root's (Gymnasium MuJoCo robots); else one list of observation indices per agent (zero-padded to the longest)
   kwargs: null  # map? | passed to gymnasium.make, e.g. {ctrl_cost_weight: 0.1}
   max_episode_steps: 0  # int [0, inf) | 0: the env's own TimeLimit; N: N steps (a time-limit end is truncated)
   render_mode: ''  # str | '': no rendering; rgb_array: render() gives frames
