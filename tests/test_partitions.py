@@ -125,3 +125,22 @@ def test_obs_slices_auto_are_own_joints_then_the_root(env_id, root, skip, clip):
             assert np.all(obs[i, len(want):] == 0)
     assert env.get_env_info().obs_shape == max(len(s) for s in env.obs_slices)
     env.close()
+
+
+def test_relation_of_two_partitions():
+    from decomarl.partition_table import relation
+    auto = [[2, 3], [4, 5], [6, 7], [0, 1]]
+    assert relation([[3, 2], [5, 4], [7, 6], [1, 0]], auto) == "same"
+    assert relation([[2, 3, 4, 5], [6, 7, 0, 1]], auto) == "coarser"
+    assert relation([[j] for j in range(8)], auto) == "finer"
+    assert relation([[2, 4], [3, 5], [6, 7], [0, 1]], auto) == "different"
+
+
+def test_docs_partition_table_is_current():
+    """docs/partitions.md is what ``python -m decomarl.partition_table`` writes now."""
+    import os
+
+    from conftest import ROOT
+    from decomarl.partition_table import ROBOTS, build
+    with open(os.path.join(ROOT, "docs", "partitions.md")) as f:
+        assert f.read() == build(ROBOTS), "regenerate: python -m decomarl.partition_table --out docs/partitions.md"
