@@ -9,6 +9,7 @@ EXTRAS = {
     "render": ["imageio>=2.28"],  # python -m decomarl.render (GIFs)
     "sql": ["SQLAlchemy>=2.0", "psycopg2-binary"],  # observers=[file,sql]
     "mongo": ["pymongo"],  # observers=[file,mongo]
+    "wandb": ["wandb>=0.19"],  # observers=[file,wandb]
     "slurm": ["submitit>=1.5"],  # python -m decomarl.sweep --backend slurm
     "ray": ["ray[default]>=2.9"],  # python -m decomarl.sweep --backend ray
 }

@@ -21,9 +21,13 @@ log_interval: 5000       # int [1, inf) | env steps between console lines (metri
 use_tensorboard: true    # bool | event file in <run dir>/tb
 use_tqdm: true           # bool | progress bar (Sacred's captured output keeps one line of it)
 local_results_path: results   # str | run dirs go to <this>/sacred/<env-config>/<config>/<id>/
-observers: [file]        # strs | run records: file (run dirs under local_results_path), sql (needs sql_url), mongo (needs mongo_url)
+observers: [file]        # strs | run records: file (run dirs under local_results_path), sql (needs sql_url), mongo (needs mongo_url), wandb (wandb_* keys)
 sql_url: ""              # str | SQLAlchemy URL for the sql observer: sqlite:///runs.db or postgresql://user@host:port/db
 mongo_url: ""            # str | MongoDB URL for the mongo observer: mongodb://host:port/db
+wandb_project: decomarl  # str | W&B project of the wandb observer
+wandb_entity: ""         # str | W&B entity (user or team); '': the account's default
+wandb_group: ""          # str | W&B run group (e.g. one per study); '': none
+wandb_mode: offline      # {offline, online, disabled} | offline: written to <run dir>/wandb/, uploaded later with `wandb sync`
 env_step_timeout: 600.0  # float (0, inf) | seconds an env worker may take to answer one call before the run stops naming it
 
 # --- checkpoints ---

@@ -3,7 +3,7 @@ merged config before Sacred starts. The file observer comes first, so its run id
 dir; ``sql`` (``sql_url``) and ``mongo`` (``mongo_url``) store the same run under a unique record
 id kept in ``<run dir>/records.json`` (``run_record``). Each database is checked here, so a bad
 URL, a missing driver or a database that does not answer ends with a one-line ConfigError and
-no run dir."""
+no run dir. ``wandb`` sends the config and every scalar to Weights & Biases (``wandb_records``)."""
 from __future__ import annotations
 
 import importlib
@@ -16,9 +16,10 @@ from ..config_loader import ConfigError
 from .run_record import RunRecord
 from .sacred_files import DurableFileStorageObserver
 
-OBSERVERS = ("file", "sql", "mongo")
+OBSERVERS = ("file", "sql", "mongo", "wandb")
 # database observer -> (the top-level modules its records module imports, the pip extra providing them)
-NEEDS = {"sql": (("sqlalchemy",), "SQLAlchemy"), "mongo": (("pymongo", "gridfs", "bson"), "pymongo")}
+NEEDS = {"sql": (("sqlalchemy",), "SQLAlchemy"), "mongo": (("pymongo", "gridfs", "bson"), "pymongo"),
+         "wandb": (("wandb",), "wandb")}
 
 
 def run_root(cfg: Mapping[str, Any], env: str, alg: str) -> str:
@@ -72,4 +73,6 @@ def build_observers(cfg: Mapping[str, Any], root: str, resume_dir: str | None = 
         observers.append(records_module("sql").sql_observer(str(cfg["sql_url"]).strip(), record))
     if "mongo" in names:
         observers.append(records_module("mongo").mongo_observer(str(cfg["mongo_url"]).strip(), record))
+    if "wandb" in names:  # wandb_project / _entity / _group / _mode; the W&B run id in <run dir>/wandb.json
+        observers.append(records_module("wandb").wandb_observer(cfg, file_observer, resume_dir))
     return observers
