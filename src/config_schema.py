@@ -11,7 +11,7 @@ A key is declared by the first YAML layer that sets it (``default.yaml``, ``envs
 
 Types: ``int``, ``float`` (an int is accepted), ``bool``, ``str``, ``strs`` (a name or a list of
 names), ``list``, ``groups`` (``shared``, ``individual`` or lists of agent indices), ``parts`` (a
-name, an int or a list of lists of ints: the adapter checks which it takes), ``dict`` (a
+name, an int or a list, e.g. of lists of indices: the adapter checks the contents), ``dict`` (a
 mapping whose children are declared below it), ``map`` (a free mapping, e.g. kwargs for an
 upstream constructor) and ``{a, b}`` (one of these strings). ``?`` after the type admits null. The
 range is an interval: ``[lo, hi]``, ``(lo, hi)``, with ``inf``.
@@ -101,7 +101,7 @@ class KeySpec:
             "strs": lambda v: isinstance(v, str) or (isinstance(v, (list, tuple)) and all(isinstance(x, str) for x in v)),
             "list": lambda v: isinstance(v, (list, tuple)),
             "groups": _groups_ok,
-            "parts": lambda v: isinstance(v, str) or _groups_ok(v) or (isinstance(v, int) and not isinstance(v, bool)),
+            "parts": lambda v: isinstance(v, (str, list, tuple)) or (isinstance(v, int) and not isinstance(v, bool)),
             "dict": lambda v: isinstance(v, Mapping),
             "map": lambda v: isinstance(v, Mapping),
         }[t](value)

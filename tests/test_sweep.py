@@ -190,6 +190,32 @@ def test_shipped_recipes_pass_the_config_check():
     assert swimmer.step("finetune_10x2").refs  # each seed fine-tunes from its own 2x2 run
 
 
+def test_decompose_recipe_compares_one_agent_with_splits_at_equal_sizes_and_budget():
+    """experiments/decompose.yaml: TD3 on the whole action as one agent, JAD3 and FACMAC on the
+    robot's limbs and on one dim per agent, of the env the command line names; the merged configs
+    agree on the network sizes and the budget; one figure groups by method and partition."""
+    from decomarl.main import prepare
+
+    recipe = load_recipe(os.path.join(ROOT, "experiments", "decompose.yaml"), [1, 2],
+                         ["env_args.id=Walker2d-v5", "t_max=300000"])
+    steps = {s.name: s for s in recipe.steps}
+    want = {"td3": ("td3", "1"), "jad3_auto": ("jad3", "auto"), "jad3_per_dim": ("jad3", "per_dim"),
+            "facmac_auto": ("facmac", "auto"), "facmac_per_dim": ("facmac", "per_dim")}
+    assert {n: (s.config, s.updates["env_args.partition"]) for n, s in steps.items()} == want
+    assert all(s.env_config == "gym_split" and s.seeds == [1, 2] for s in recipe.steps)
+    cfgs = {n: prepare(s.runs()[0].argv())[4] for n, s in steps.items()}
+    same = ("actor_hidden_dim", "critic_hidden_dim", "batch_size", "buffer_size", "actor_lr", "critic_lr",
+            "start_steps", "learning_starts", "t_max", "batch_size_run", "updates_per_round", "test_interval",
+            "test_nepisode")
+    for key in same:
+        assert len({repr(c[key]) for c in cfgs.values()}) == 1, (key, {n: c[key] for n, c in cfgs.items()})
+    assert all(c["env_args"]["id"] == "Walker2d-v5" and c["t_max"] == 300000 for c in cfgs.values())
+    assert cfgs["td3"]["single_agent_view"] and not any(cfgs[n]["single_agent_view"] for n in want if n != "td3")
+    (plot,) = recipe.plots
+    assert plot["metric"] == "test_return_mean" and plot["group_by"] == ["config", "env_args.partition"]
+    assert not plot.get("steps")  # every step in the one figure
+
+
 # ------------------------------------------------------------------------------------ runs
 def test_a_failed_run_is_listed_with_the_command_that_reruns_exactly_it(tmp_path):
     """lr=1e6 makes QMIX's loss non-finite at once (the run FAILS); lr=0.001 completes."""
