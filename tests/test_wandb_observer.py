@@ -86,3 +86,18 @@ def test_wandb_offline_run_holds_the_config_and_every_scalar_and_resume_continue
     for k, m in metrics.items():
         assert union[k] == pytest.approx(dict(zip(map(int, m["steps"]), map(float, m["values"]))), rel=1e-6), k
     assert max(union["test_return_mean"]) >= 400
+
+
+@pytest.mark.parametrize("case", ["bad_mode", "no_package"])
+def test_wandb_bad_input_is_one_line_and_no_run_dir(case, tmp_path, monkeypatch, capsys):
+    from decomarl.main import main
+    monkeypatch.chdir(tmp_path)
+    extra, needles = ["wandb_mode=cloud"], ["wandb_mode", "'offline'", "cloud"]
+    if case == "no_package":
+        monkeypatch.setitem(sys.modules, "wandb", None)  # import wandb fails as if not installed
+        monkeypatch.delitem(sys.modules, "decomarl.utils.wandb_records", raising=False)
+        extra, needles = [], ["observers", "'wandb' needs wandb", "decomarl[wandb]"]
+    rc = main(["main.py", *RUN, f"local_results_path={tmp_path / 'res'}", "observers=[file,wandb]", *extra])
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert rc == 2 and len(lines) == 1 and all(n in lines[0] for n in needles), lines
+    assert os.listdir(tmp_path) == []
