@@ -16,6 +16,10 @@ class NonFiniteError(RunError):
     """A loss, gradient norm, Q value or action became NaN or infinite."""
 
 
+class RunIOError(RunError):
+    """The disk refused a write of the run (full, read-only, removed, not permitted, ...)."""
+
+
 class CheckpointError(RunError, ValueError):
     """A checkpoint that cannot be loaded or does not fit this run's networks."""
 

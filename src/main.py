@@ -29,7 +29,7 @@ from sacred.utils import SacredError, apply_backspaces_and_linefeeds, ensure_wel
 
 from decomarl.config_loader import ConfigError, command_line_values, build_config, flatten, layer_paths, load_layers
 from decomarl.config_view import FrozenConfig
-from decomarl.errors import RunError, RunInterrupted
+from decomarl.errors import RunError, RunInterrupted, RunIOError
 from decomarl.registry import RegistryError, load_components
 from decomarl.resume_config import resumed_config
 from decomarl.validate import check_resume_alone, check_resume_dir, validate
@@ -38,7 +38,8 @@ from decomarl.seed_runs import SeedHub
 from decomarl.utils.logging import Logger, close_logger, console_logger, replica_logger
 from decomarl.utils.observers import build_observers, run_root
 from decomarl.utils.run_dir_file import RUN_DIR_FILE, record_run_dir
-from decomarl.utils.sacred_files import flush_run
+from decomarl.utils.io_errors import is_disk_error, run_io_error
+from decomarl.utils.sacred_files import final_write_error, flush_run
 
 SETTINGS.CAPTURE_MODE = "sys"  # "fd" drops the tail of cout.txt under load
 SETTINGS.DEFAULT_BEAT_INTERVAL = 0  # no heartbeat thread: the loop flushes at log intervals (flush_run)
@@ -133,15 +134,29 @@ def make_experiment(alg: str, env: str, layers: dict[str, Any], body: Body = run
         if run_dir and os.environ.get(RUN_DIR_FILE):
             record_run_dir(os.environ[RUN_DIR_FILE], run_dir)
         logger.console.info("config layers: " + " <- ".join(os.path.relpath(p) for p in layer_paths(alg, env)))
+        ended = False  # the body returned: a failed last flush then fails the run
         try:
-            return body(cfg, logger, run_dir)
+            result = body(cfg, logger, run_dir)
+            ended = True
+            return result
         except RunError as e:
             logger.console.error(str(e))  # into cout.txt too
             raise
+        except OSError as e:
+            if not is_disk_error(e):
+                raise
+            error = run_io_error(e, run_dir)
+            logger.console.error(str(error))
+            raise error from e
         finally:
-            flush_run(_run)
-            if console:
-                close_logger(logger.console)
+            try:
+                flush_run(_run)
+            except RunIOError:
+                if ended:
+                    raise
+            finally:
+                if console:
+                    close_logger(logger.console)
 
     return ex
 
@@ -166,7 +181,7 @@ def run_sacred(ex: Experiment, argv: list[str], normalise: Callable[[dict], dict
         run = ex.run(args.get("COMMAND") or ex.default_command, config_updates, named_configs, info={},
                      meta_info={}, options=args)
     except RunError as e:
-        print(f"decomarl: error: {label}{e}", file=sys.stderr)
+        print(f"decomarl: error: {label}{e}{final_write_error(ex.observers)}", file=sys.stderr)
         return 1
     except RunInterrupted as e:
         print(f"decomarl: interrupted: {label}{e}", file=sys.stderr)

@@ -159,8 +159,17 @@ def _env_info(cfg: FrozenConfig) -> EnvInfo:
 
 def check_results_path(path: str) -> None:
     """``local_results_path`` is a folder this process can create files in (or can create)."""
+    if not path.strip():
+        raise ConfigError("local_results_path: empty; give a folder (e.g. results)")
     probe = os.path.abspath(path)
+    too_long = [p for p in probe.split(os.sep) if len(os.fsencode(p)) > 255]
+    if too_long or len(os.fsencode(probe)) > 3800:  # PATH_MAX 4096, less the run dir's own names
+        what = f"the name {too_long[0][:40]}... is {len(too_long[0])} characters (at most 255)" if too_long \
+            else f"the path is {len(probe)} characters (runs need at most 3800)"
+        raise ConfigError(f"local_results_path={path}: too long: {what}")
     while not os.path.exists(probe):
+        if os.path.islink(probe):
+            raise ConfigError(f"local_results_path={path}: {probe} is a dangling symlink (to {os.readlink(probe)})")
         parent = os.path.dirname(probe)
         if parent == probe:
             break

@@ -11,6 +11,7 @@ does not fit. A truncated newest checkpoint falls back to the previous one with 
 """
 from __future__ import annotations
 
+import errno
 import os
 import pickle
 import random
@@ -76,16 +77,69 @@ def save_checkpoint(run_dir: str, t_env: int, state: dict[str, Any]) -> str:
     models = os.path.join(run_dir, "models")
     remove_stale_tmp(models)
     folder = os.path.join(models, str(t_env))
-    os.makedirs(folder, exist_ok=True)
+    made = [d for d in (models, folder) if not os.path.isdir(d)]
+    for d in made:  # never makedirs: a removed run dir is not made again
+        if os.path.lexists(d):
+            raise NotADirectoryError(errno.ENOTDIR, os.strerror(errno.ENOTDIR), d)
+        os.mkdir(d)
     path = os.path.join(folder, FILE)
     tmp = path + ".tmp"
-    with open(tmp, "wb") as f:
-        torch.save({"format": FORMAT, "version": VERSION, "t_env": t_env, **state}, f)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)  # never leave a half-written checkpoint
+    try:
+        with open(tmp, "wb") as f:
+            _save(f, {"format": FORMAT, "version": VERSION, "t_env": t_env, **state})
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)  # never leave a half-written checkpoint
+    except BaseException as e:
+        _discard(tmp, made)
+        if isinstance(e, OSError) and e.filename == tmp:
+            e.filename = path  # the file the user knows
+        raise
     _fsync_dir(folder)
     return path
+
+
+class _WriteErrors:
+    """A file for ``torch.save`` that keeps the ``OSError`` of a refused write (torch reports it
+    only as a RuntimeError about the zip writer's position)."""
+
+    def __init__(self, f: Any) -> None:
+        self.f, self.error = f, None
+
+    def write(self, data: bytes) -> int:
+        try:
+            return self.f.write(data)
+        except OSError as e:
+            self.error = self.error or e
+            raise
+
+    def flush(self) -> None:
+        self.f.flush()
+
+
+def _save(f: Any, obj: Any) -> None:
+    """``torch.save(obj, f)``; a write the disk refused raises its own ``OSError`` (ENOSPC, EIO)."""
+    out = _WriteErrors(f)
+    try:
+        torch.save(obj, out)
+    except RuntimeError:
+        if out.error is not None:
+            raise out.error from None
+        raise
+
+
+def _discard(tmp: str, made: list[str]) -> None:
+    """After a failed save: remove its ``.tmp`` and the folders it made, so the newest checkpoint
+    folder always holds a complete checkpoint (and a full disk gets its space back)."""
+    try:
+        os.remove(tmp)
+    except OSError:
+        pass
+    for d in reversed(made):
+        try:
+            os.rmdir(d)
+        except OSError:
+            pass
 
 
 # ---------------------------------------------------------------------------------- finding

@@ -19,6 +19,8 @@ from typing import Any
 from sacred.observers import FileStorageObserver
 from sacred.serializer import flatten
 
+from .io_errors import cause, run_io_error
+
 
 class DurableFileStorageObserver(FileStorageObserver):
     def __init__(self, basedir: str, resume_dir: str | None = None, **kwargs: Any) -> None:
@@ -50,14 +52,77 @@ class DurableFileStorageObserver(FileStorageObserver):
             self.save_json(self.run_entry, "run.json")
         return run_id
 
+    # --- writes the disk may refuse: kept as ``io_error`` (the loop's flush raises it as one line),
+    # never Sacred's multi-line observer warning or traceback
+    io_error: OSError | None = None  # the first write of a heartbeat the disk refused
+    final_error: OSError | None = None  # the write of the final status (run.json) the disk refused
+
+    def heartbeat_event(self, *args: Any, **kwargs: Any) -> None:
+        self._keep(super().heartbeat_event, *args, **kwargs)
+
+    def log_metrics(self, metrics_by_name: Any, info: Any) -> None:
+        self._keep(self._log_metrics, metrics_by_name)
+
+    def completed_event(self, *args: Any, **kwargs: Any) -> None:
+        self._final(super().completed_event, *args, **kwargs)
+
+    def interrupted_event(self, *args: Any, **kwargs: Any) -> None:
+        self._final(super().interrupted_event, *args, **kwargs)
+
+    def failed_event(self, *args: Any, **kwargs: Any) -> None:
+        self._final(super().failed_event, *args, **kwargs)
+
+    def _keep(self, write: Any, *args: Any, **kwargs: Any) -> None:
+        if self.io_error is not None:
+            return  # the run is ending on it
+        try:
+            write(*args, **kwargs)
+        except OSError as e:
+            self.io_error = e
+
+    def _final(self, write: Any, *args: Any, **kwargs: Any) -> None:
+        try:
+            write(*args, **kwargs)
+        except OSError as e:
+            self.final_error = e
+
+    def _log_metrics(self, metrics_by_name: Any) -> None:
+        """Sacred's ``log_metrics``, except that a metrics.json it cannot read is an error, never
+        a reason to start it again empty."""
+        path = os.path.join(self.dir, "metrics.json")
+        saved: dict[str, Any] = {}
+        if os.path.exists(path):
+            with open(path) as f:
+                saved = json.load(f)
+        for name, new in metrics_by_name.items():
+            m = saved.setdefault(name, {"values": [], "steps": [], "timestamps": []})
+            m["values"] += new["values"]
+            m["steps"] += new["steps"]
+            m["timestamps"] += [ts.isoformat() for ts in new["timestamps"]]
+        self.save_json(saved, "metrics.json")
+
     def save_json(self, obj: Any, filename: str) -> None:
-        path = os.path.join(self.dir, filename)
-        tmp = f"{path}.tmp"
+        write_json(os.path.join(self.dir, filename), flatten(obj))
+
+
+def write_json(path: str, obj: Any) -> None:
+    """``obj`` to ``path`` whole or not at all: a temporary file, fsync, rename; a failed write
+    leaves the old file and no temporary file behind."""
+    tmp = f"{path}.tmp"
+    try:
         with open(tmp, "w") as f:
-            json.dump(flatten(obj), f, sort_keys=True, indent=2)
+            json.dump(obj, f, sort_keys=True, indent=2)
             f.flush()
             os.fsync(f.fileno())
         os.replace(tmp, path)
+    except BaseException as e:
+        try:
+            os.remove(tmp)
+        except OSError:
+            pass
+        if isinstance(e, OSError) and e.filename == tmp:
+            e.filename = path  # the file the user knows
+        raise
 
 
 def trim_metrics(run_dir: str, t_env: int) -> int:
@@ -75,15 +140,21 @@ def trim_metrics(run_dir: str, t_env: int) -> int:
         for k in ("steps", "values", "timestamps"):
             m[k] = [m[k][i] for i in keep]
     if dropped:
-        tmp = f"{path}.tmp"
-        with open(tmp, "w") as f:
-            json.dump(metrics, f, sort_keys=True, indent=2)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
+        write_json(path, metrics)
     return dropped
 
 
 def flush_run(run: Any) -> None:
-    """Send the metrics and captured output logged so far to the observers (Sacred's heartbeat)."""
+    """Send the metrics and captured output logged so far to the observers (Sacred's heartbeat);
+    a write the disk refused ends the run (``RunIOError`` naming the file and the cause)."""
     run._emit_heartbeat()  # noqa: SLF001 - the public trigger is the timer thread this replaces
+    for observer in run.observers:
+        error = getattr(observer, "io_error", None)
+        if error is not None:
+            raise run_io_error(error, observer.dir)
+
+
+def final_write_error(observers: Any) -> str:
+    """``; run.json not updated: <cause>`` when the final status could not be written, else ''."""
+    errors = [o.final_error for o in observers if getattr(o, "final_error", None) is not None]
+    return f"; {os.path.basename(errors[0].filename or 'run.json')} not updated: {cause(errors[0])}" if errors else ""
