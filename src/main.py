@@ -31,7 +31,7 @@ from decomarl.config_loader import ConfigError, command_line_values, build_confi
 from decomarl.config_view import FrozenConfig
 from decomarl.errors import RunError, RunInterrupted, RunIOError
 from decomarl.registry import RegistryError, load_components
-from decomarl.resume_config import resumed_config
+from decomarl.resume_config import finished_at, resumed_config
 from decomarl.validate import check_resume_alone, check_resume_dir, validate
 from decomarl.run import Experiment as Training, run_experiment
 from decomarl.seed_runs import SeedHub
@@ -84,6 +84,10 @@ def prepare(argv: list[str], here: bool = True) -> tuple[str, str, dict[str, Any
         for run_dir in resume_dirs(cfg["resume"]):
             check_resume_dir(run_dir)
             member, added = resumed_config(alg, env, run_dir, {**flat, "resume": run_dir})
+            done = finished_at(run_dir, int(member["t_max"]))
+            if done is not None:
+                raise NothingToResume(f"resume={run_dir}: the run COMPLETED at t_env {done} (t_max "
+                                      f"{member['t_max']}); nothing to do, nothing written (raise t_max to train on)")
             members.append(member)
         if added:
             console_logger().warning("resume: keys added since this run started take today's defaults: "
@@ -93,6 +97,10 @@ def prepare(argv: list[str], here: bool = True) -> tuple[str, str, dict[str, Any
     for member in members:
         validate(member, alg_name=alg, here=here)
     return alg, env, load_layers(alg, env), rest, cfg
+
+
+class NothingToResume(Exception):
+    """``resume`` of a run that already completed its ``t_max``: said in one line, exit 0."""
 
 
 def with_new_keys(layers: dict[str, Any], cfg: dict[str, Any]) -> dict[str, Any]:
@@ -128,6 +136,7 @@ def make_experiment(alg: str, env: str, layers: dict[str, Any], body: Body = run
     def _main(_run, _config):  # noqa: ANN001 - Sacred injects these
         cfg = FrozenConfig(_config)
         run_dir = _run.observers[0].dir if _run.observers else None
+        _run.info.update(config=stem(alg), env_config=stem(env))  # info.json: what a resume must repeat
         tb_dir = os.path.join(run_dir, "tb") if (run_dir and cfg.use_tensorboard) else None
         logger = Logger(console(run_dir) if console else console_logger(), _run, tb_dir, flush=lambda: flush_run(_run))
         logger.console.info(f"run directory: {run_dir}" + (" (resumed)" if cfg.resume else ""))
@@ -282,6 +291,9 @@ def main(argv: list[str]) -> int:
     except (ConfigError, RegistryError, ValueError, FileNotFoundError) as e:
         print(f"decomarl: error: {e}", file=sys.stderr)
         return 2
+    except NothingToResume as e:
+        print(f"decomarl: {e}", file=sys.stderr)
+        return 0
     if cfg.get("seeds"):
         return run_seeds(alg, env, layers, cfg, [argv[0], *rest])
     ex = make_experiment(alg, env, cfg if cfg.get("resume") else with_new_keys(layers, cfg))

@@ -36,16 +36,43 @@ def saved_config(run_dir: str) -> dict[str, Any]:
     return cfg
 
 
+def _stem(name: str) -> str:
+    return os.path.splitext(os.path.basename(str(name)))[0]
+
+
+def started_with(run_dir: str) -> tuple[str, str] | None:
+    """The ``--config`` and ``--env-config`` a run started with: recorded in its info.json, or
+    (runs from before that record) read off its place ``sacred/<env-config>/<config>/<id>``."""
+    try:
+        with open(os.path.join(run_dir, "info.json")) as f:
+            info = json.load(f)
+        return str(info["config"]), str(info["env_config"])
+    except (OSError, ValueError, KeyError, TypeError):
+        pass
+    parts = os.path.abspath(run_dir).split(os.sep)
+    return (parts[-2], parts[-3]) if len(parts) >= 4 and parts[-4] == "sacred" else None
+
+
+def check_same_configs(run_dir: str, alg: str, env: str) -> None:
+    """A run goes on with the config files it started with: ConfigError naming both otherwise."""
+    started = started_with(run_dir)
+    if started and (started[0], started[1]) != (_stem(alg), _stem(env)):
+        raise ConfigError(f"resume={run_dir}: the run started with --config={started[0]} --env-config={started[1]}, "
+                          f"this command gives --config={_stem(alg)} --env-config={_stem(env)}; a resumed run keeps "
+                          f"its config (give the run's own)")
+
+
 def resumed_config(alg: str, env: str, run_dir: str,
                    overrides: Mapping[str, Any]) -> tuple[dict[str, Any], list[str]]:
     """-> (the merged config: the saved one with the command line's ``MAY_CHANGE`` keys, and
     the names of the keys the saved config lacks, which take today's defaults)."""
+    check_same_configs(run_dir, alg, env)
     saved = flatten(saved_config(run_dir))
     sch = schema(alg, env)
     unknown = sorted(k for k in saved if k != "seed" and not sch.known(k))
     if unknown:
-        raise ConfigError(f"resume={run_dir}: its config.json has keys this version does not know: "
-                          f"{', '.join(unknown)}")
+        raise ConfigError(f"resume={run_dir}: its config.json has keys that --config={_stem(alg)} "
+                          f"--env-config={_stem(env)} does not know: {', '.join(unknown)}")
     cli = flatten(command_line_values(alg, env, overrides))
     for key, value in cli.items():
         if key not in MAY_CHANGE and _covered(key, saved) and saved.get(key) != value:
@@ -64,3 +91,17 @@ def _covered(key: str, saved: Mapping[str, Any]) -> bool:
     parts = key.split(".")
     return (any(".".join(parts[:i]) in saved for i in range(1, len(parts) + 1))
             or any(s.startswith(f"{key}.") for s in saved))
+
+
+def finished_at(run_dir: str, t_max: int) -> int | None:
+    """The run's final t_env when it COMPLETED at or past ``t_max`` (nothing left to train), else None."""
+    try:
+        with open(os.path.join(run_dir, "run.json")) as f:
+            run = json.load(f)
+    except (OSError, ValueError):
+        return None
+    result = run.get("result") if isinstance(run.get("result"), dict) else {}
+    t_env = result.get("t_env")
+    if run.get("status") != "COMPLETED" or not isinstance(t_env, (int, float)):
+        return None
+    return int(t_env) if t_env >= t_max else None

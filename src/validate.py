@@ -18,6 +18,7 @@ from .registry import agents, controllers, envs, learners, mixers, runners
 from .runners.make_env import make_env
 from .utils.checkpoint import check_fits, check_meta, load_checkpoint, run_meta
 from .utils.device import resolve_device
+from .utils.run_dir_lock import refuse_if_locked
 from .utils.transfer import declared, read_source, transfer_state
 
 
@@ -121,6 +122,7 @@ def check_resume_dir(path: str) -> None:
     run_json = os.path.join(path, "run.json")
     if not os.path.isfile(run_json):
         raise ConfigError(f"resume={path}: not a run directory (no run.json)")
+    refuse_if_locked(path, "resume")
     try:
         with open(run_json) as f:
             json.load(f)

@@ -20,6 +20,7 @@ from sacred.observers import FileStorageObserver
 from sacred.serializer import flatten
 
 from .io_errors import cause, run_io_error
+from .run_dir_lock import RunDirLock
 
 
 class DurableFileStorageObserver(FileStorageObserver):
@@ -27,10 +28,13 @@ class DurableFileStorageObserver(FileStorageObserver):
         super().__init__(basedir, **kwargs)
         self.resume_dir = os.path.abspath(resume_dir) if resume_dir else None
         self.previous: dict[str, Any] = {}
+        # held from here (resume) or from the run dir's making to the run's final status
+        self.lock: RunDirLock | None = RunDirLock(self.resume_dir) if self.resume_dir else None
 
     def _make_run_dir(self, _id: Any) -> None:
         if self.resume_dir is None:
             super()._make_run_dir(_id)
+            self.lock = RunDirLock(self.dir)
             return
         self.dir = self.resume_dir
         with open(os.path.join(self.dir, "run.json")) as f:
@@ -85,6 +89,9 @@ class DurableFileStorageObserver(FileStorageObserver):
             write(*args, **kwargs)
         except OSError as e:
             self.final_error = e
+        finally:
+            if self.lock is not None:
+                self.lock.release()
 
     def _log_metrics(self, metrics_by_name: Any) -> None:
         """Sacred's ``log_metrics``, except that a metrics.json it cannot read is an error, never
