@@ -13,6 +13,7 @@ from .config_loader import ConfigError
 from .config_view import FrozenConfig
 from .envs.base import EnvInfo
 from .errors import CheckpointError
+from .memory_preflight import check_memory
 from .modules.grouping import AgentGroups
 from .registry import agents, controllers, envs, learners, mixers, runners
 from .runners.make_env import make_env
@@ -58,6 +59,8 @@ def validate(cfg: Mapping[str, Any], alg_name: str = "", here: bool = True) -> N
                 component.check_env(info, frozen)
             except ValueError as e:
                 raise ConfigError(str(e)) from None
+    if here:  # before anything is allocated (a sweep for a cluster checks where the run starts)
+        check_memory(frozen, info)
     check_results_path(str(cfg.get("local_results_path", "results")))
     if cfg.get("resume"):
         check_resume_dir(str(cfg["resume"]))

@@ -42,7 +42,7 @@ transfer_targets: online # {online, source} | with transfer_from, target network
 # --- learning (common) ---
 gamma: 0.99              # float [0, 1] | discount factor
 batch_size: 20           # int [1, inf) | episodes (recurrent) or transitions (feed-forward) per update
-buffer_size: 1000        # int [1, inf) | episodes or transitions kept (at least batch_size)
+buffer_size: 1000        # int [1, inf) | replay capacity in the method's buffer unit: episodes for episode buffers (qmix, vdn, iql, transf_qmix, maddpg_discrete), transitions for transition buffers (dqn, the continuous methods); at least batch_size; set by a method's YAML or by an env config whose methods all use one unit
 learning_starts: 0       # int [0, inf) | no learner updates before this many env steps (beside start_steps' random actions)
 updates_per_round: 0     # int [0, inf) | learner updates after each collection round; 0: one per new episode/transition
 extra_update_on_termination: false  # bool | with updates_per_round 0: one more update for each episode of the round that terminated before its time limit (the thesis's code counts the terminal slot: L + 1 updates after an episode that ends at L)

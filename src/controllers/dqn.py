@@ -2,7 +2,6 @@
 ε-greedy, and the check that the network's joint-action output fits in memory."""
 from __future__ import annotations
 
-import os
 from typing import Any
 
 import torch
@@ -11,7 +10,8 @@ import torch.nn as nn
 from ..envs.base import EnvInfo
 from ..modules.agents.mlp_q import mlp_q_floats
 from ..registry import agents, controllers
-from ..utils.device import device_of, draw, resolve_device
+from ..utils.device import device_of, draw
+from ..utils.memory import human_bytes, machine_memory
 from ..utils.schedules import LinearSchedule
 
 
@@ -23,27 +23,13 @@ def joint_q_bytes(n_joint: int, input_dim: int, hidden_dim: int, batch_size: int
     return 4 * (5 * params + (4 * batch_size + n_test) * n_joint)
 
 
-def machine_memory() -> int:
-    """This machine's physical memory in bytes."""
-    return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
-
-
 def run_memory(cfg: Any) -> tuple[int, str]:
     """(bytes, where) of the memory the run's networks live in: the GPU's with ``device`` on a
     GPU, else this machine's."""
-    device = resolve_device(cfg.get("device") or "cpu")
+    device = device_of(cfg)
     if device.type == "cuda":
         return torch.cuda.get_device_properties(device).total_memory, f"GPU {device}"
     return machine_memory(), "this machine"
-
-
-def human_bytes(n: float) -> str:
-    """``1536`` -> ``'1.5 KiB'``."""
-    for unit in ("B", "KiB", "MiB", "GiB", "TiB", "PiB"):
-        if n < 1024:
-            return f"{n:.3g} {unit}"
-        n /= 1024
-    return f"{n:.3g} EiB"
 
 
 def check_joint_fits(n_joint: int, input_dim: int, cfg: Any, what: str = "", limit: int | None = None) -> None:

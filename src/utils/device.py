@@ -38,8 +38,11 @@ def resolve_device(name: Any, present: bool = True) -> torch.device:
 
 
 def device_of(cfg: Any) -> torch.device:
-    """The run's device from its config (``device``, ``cpu`` when the config has none)."""
-    return resolve_device(cfg.get("device") or "cpu")
+    """The run's device from its config (``device``, ``cpu`` when the config has none). ``meta``
+    (never a user's value: ``validate`` refuses it) builds networks and buffers without memory,
+    to measure them (``memory_preflight``)."""
+    name = cfg.get("device") or "cpu"
+    return torch.device("meta") if name == "meta" else resolve_device(name)
 
 
 def draw(sampler: Callable[..., torch.Tensor], *args: Any, generator: torch.Generator | None,

@@ -17,4 +17,3 @@ test_interval: 40000
 test_nepisode: 10
 log_interval: 40000
 save_model_interval: 500000
-buffer_size: 1000000
