@@ -55,7 +55,8 @@ from .runners.episode_runner import EpisodeRunner, test_seeds  # noqa: E402
 from .runners.make_env import make_env  # noqa: E402
 from .runners.parallel_runner import ParallelRunner  # noqa: E402
 from .runners.vec_env import InProcessVecEnv  # noqa: E402
-from .utils.checkpoint import FILE, check_fits, check_meta, checkpoint_steps, load_checkpoint, run_meta  # noqa: E402
+from .utils.checkpoint import (FILE, check_fits, check_meta, check_weights_finite, checkpoint_steps,
+                               load_checkpoint, run_meta)  # noqa: E402
 
 PROG = "decomarl.render"
 REQUIRED_KEYS = ("env", "env_args", "runner", "mac", "learner", "seed", "test_seed")
@@ -172,6 +173,7 @@ def load_policy(cfg: FrozenConfig, run_dir: str, step: int) -> Policy:
         runner.setup(mac)
         learner = learners.get(cfg.learner)(mac, runner.info, cfg)
         path, ckpt = load_checkpoint(run_dir, step, warn=lambda m: print(f"{PROG}: warning: {m}", file=sys.stderr))
+        check_weights_finite(path, ckpt)
         check_meta(path, ckpt, run_meta(cfg, runner.info))
         check_fits(path, ckpt["learner"], learner.state_dict())
         try:

@@ -17,7 +17,7 @@ from .memory_preflight import check_memory
 from .modules.grouping import AgentGroups
 from .registry import agents, controllers, envs, learners, mixers, runners
 from .runners.make_env import make_env
-from .utils.checkpoint import check_fits, check_meta, load_checkpoint, run_meta
+from .utils.checkpoint import check_fits, check_meta, check_weights_finite, load_checkpoint, run_meta
 from .utils.device import resolve_device
 from .utils.run_dir_lock import refuse_if_locked
 from .utils.transfer import declared, read_source, transfer_state
@@ -194,6 +194,7 @@ def check_checkpoint(cfg: FrozenConfig, info: EnvInfo, source: str, load_step: i
     cfg = FrozenConfig({"seed": 0, **cfg.to_dict()})  # Sacred adds the seed later; shapes do not depend on it
     try:
         path, ckpt = load_checkpoint(source, load_step, warn=_warn)
+        check_weights_finite(path, ckpt)
         check_meta(path, ckpt, run_meta(cfg, info))
         mac = controllers.get(cfg.mac)(info, cfg)
         learner = learners.get(cfg.learner)(mac, info, cfg)

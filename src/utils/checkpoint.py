@@ -220,6 +220,14 @@ def load_checkpoint(checkpoint_path: str, load_step: int = 0,
     raise first_error  # type: ignore[misc]  # every candidate was unreadable
 
 
+def check_weights_finite(path: str, ckpt: Mapping[str, Any]) -> None:
+    """A checkpoint to evaluate, render or transfer from holds finite weights (CheckpointError)."""
+    bad = non_finite_tensors(ckpt.get("learner", {}))
+    if bad:
+        raise CheckpointError(f"{path}: {len(bad)} tensor(s) hold NaN or inf (first {bad[0]}): the weights of a "
+                              f"diverged run, refused")
+
+
 def run_meta(cfg: Any, info: Any) -> dict[str, Any]:
     """What a checkpoint records of the run that wrote it (``check_meta`` compares it on load)."""
     return {"learner": cfg.learner, "env": cfg.env, "n_agents": info.n_agents, "action_type": info.action_type,

@@ -28,7 +28,7 @@ import torch
 
 from ..errors import CheckpointError
 from ..modules.grouping import AgentGroups
-from .checkpoint import load_checkpoint
+from .checkpoint import check_weights_finite, load_checkpoint
 
 KEY = "transfer_from"
 SAME = ("learner", "env", "action_type", "single_agent_view")  # what the source run must share
@@ -48,7 +48,9 @@ def read_source(source: str, load_step: int = 0,
     """(file, contents) of the source checkpoint: ``source`` is a run dir, its models/ dir or a
     checkpoint file; ``load_step`` as for ``checkpoint_path``."""
     try:
-        return load_checkpoint(source, load_step, warn=warn)
+        path, ckpt = load_checkpoint(source, load_step, warn=warn)
+        check_weights_finite(path, ckpt)
+        return path, ckpt
     except FileNotFoundError as e:
         raise CheckpointError(str(e).replace("checkpoint_path=", f"{KEY}=")) from None
     except CheckpointError as e:
