@@ -39,6 +39,8 @@ def read_yaml(path: str) -> dict[str, Any]:
             data = yaml.safe_load(f)
     except yaml.YAMLError as e:
         raise ConfigError(f"{path}: invalid YAML ({str(e).splitlines()[0]})") from None
+    except UnicodeDecodeError as e:
+        raise ConfigError(f"{path}: not a text file (binary data at byte {e.start})") from None
     if data is None:
         return {}
     if not isinstance(data, dict):

@@ -34,6 +34,7 @@ from .sweep.backends import (
 from .sweep.job import RunResult, run_seed
 from .sweep.recipe import Recipe, Step, load_recipe, resolve
 from .sweep.runs import RunSpec, SweepError, results_path, select
+from .utils.run_files import RunBeingWritten, RunFileError, read_json
 
 
 class Manifest:
@@ -43,8 +44,10 @@ class Manifest:
         self.path = os.path.join(out, "runs.json")
         self.entries: dict[str, dict[str, Any]] = {}
         if keep and os.path.isfile(self.path):
-            with open(self.path) as f:
-                self.entries = json.load(f)
+            try:
+                self.entries = read_json(self.path)
+            except (RunFileError, RunBeingWritten) as e:
+                raise SweepError(f"{e if isinstance(e, RunFileError) else f'{e}: not valid JSON'}") from None
             for e in self.entries.values():  # written before runs could train several seeds
                 if "run_dirs" not in e:
                     e["run_dirs"], e["seeds"] = [e["run_dir"]] if e.get("run_dir") else [], [e["seed"]]

@@ -27,7 +27,8 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from decomarl.summarise import UNSET, RunBeingWritten, config_value, read_json
+from decomarl.summarise import UNSET, config_value
+from decomarl.utils.run_files import RunBeingWritten, RunFileError, read_json, require_runs
 from decomarl.utils.aggregate import Interval, iqm, stratified_bootstrap_ci
 
 PROG = "decomarl.plot"
@@ -61,22 +62,6 @@ class Run:
         return steps, np.array([by_step[s] for s in sorted(by_step)], dtype=float)
 
 
-def find_run_dirs(paths: Sequence[str]) -> list[str]:
-    """Run dirs (holding metrics.json) at or below ``paths``, numeric ids in numeric order."""
-    found: list[str] = []
-    for p in paths:
-        if not os.path.exists(p):
-            raise PlotError(f"{p}: no such run or folder")
-        for dirpath, dirnames, filenames in os.walk(p):
-            if "metrics.json" in filenames:
-                found.append(os.path.normpath(dirpath))
-                dirnames.clear()
-            else:
-                dirnames.sort()
-    key = lambda d: (os.path.dirname(d), int(os.path.basename(d)) if os.path.basename(d).isdigit() else -1, d)
-    return sorted(dict.fromkeys(found), key=key)
-
-
 def read_run(path: str) -> Run:
     """A ``Run`` from ``<env>/<alg>/<id>/`` (a missing run.json reads as status ``(no run.json)``)."""
     def optional(name: str, default: Any) -> Any:
@@ -91,9 +76,7 @@ def read_run(path: str) -> Run:
 
 def load_runs(paths: Sequence[str], include_partial: bool = False) -> list[Run]:
     """The runs under ``paths``; those not COMPLETED (or being written) are named on stderr and left out."""
-    dirs = find_run_dirs(paths)
-    if not dirs:
-        raise PlotError(f"no runs found under {' '.join(paths)} (no folder there holds a metrics.json)")
+    dirs = require_runs(paths)
     runs, left_out = [], 0
     for d in dirs:
         try:
@@ -354,7 +337,7 @@ def main(argv: list[str] | None = None) -> int:
         if args.aggregate:
             _print_aggregate(runs, group_by, metrics, args.last_n, args.reps, args.seed)
         png, pdf = save_figure(fig, args.out)
-    except PlotError as e:
+    except (PlotError, RunFileError) as e:
         print(f"{PROG}: error: {e}", file=sys.stderr)
         return 2
     print(f"{PROG}: wrote {png} and {pdf}")

@@ -15,44 +15,29 @@ wall-clock of a resumed run is the sum of its attempts, not the time between fir
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import sys
-import time
+import time  # noqa: F401 - read_json's retry wait (tests patch summarise.time.sleep)
 from datetime import datetime
 from typing import Any
 
 import numpy as np
 
-
-def run_dirs(paths: list[str]) -> list[str]:
-    """Run directories (holding metrics.json) given runs or folders of runs."""
-    out = []
-    for p in paths:
-        if os.path.isfile(os.path.join(p, "metrics.json")):
-            out.append(p)
-        elif os.path.isdir(p):
-            subs = sorted((d for d in os.listdir(p) if d.isdigit()), key=int)
-            out += [os.path.join(p, d) for d in subs if os.path.isfile(os.path.join(p, d, "metrics.json"))]
-        else:
-            raise SystemExit(f"decomarl.summarise: error: {p}: no such run or folder")
-    return out
+from .utils.run_files import RunBeingWritten, RunFileError, read_json, require_runs  # noqa: F401 - used by plot
 
 
-class RunBeingWritten(Exception):
-    """A run file stayed invalid JSON over every retry (Sacred rewrites it while a run is live)."""
+class ToolError(SystemExit):
+    """Bad input: one line (``decomarl.summarise: error: ...``) and exit code 2."""
+
+    def __init__(self, message: str) -> None:
+        super().__init__(2)
+        self.message = f"{PROG}: error: {message}"
+
+    def __str__(self) -> str:
+        return self.message
 
 
-def read_json(path: str, tries: int = 5, wait_s: float = 0.2) -> Any:
-    """``json.load`` that retries while a live run's file is half-written."""
-    for attempt in range(tries):
-        try:
-            with open(path) as f:
-                return json.load(f)
-        except json.JSONDecodeError:
-            if attempt == tries - 1:
-                raise RunBeingWritten(path) from None
-            time.sleep(wait_s)
+PROG = "decomarl.summarise"
 
 
 UNSET = "(unset)"
@@ -132,17 +117,20 @@ def main(argv: list[str] | None = None) -> None:
                     help="put runs that did not complete (failed, interrupted, running) into the means too")
     args = ap.parse_args(argv)
     rows = []
-    for p in run_dirs(args.paths):
-        try:
-            rows.append(summarise_run(p, args.threshold, args.group_by, args.last))
-        except RunBeingWritten as e:
-            print(f"decomarl.summarise: skipped {p}: {e} is not valid JSON (a live run writing it?)", file=sys.stderr)
+    try:
+        for p in require_runs(args.paths):
+            try:
+                rows.append(summarise_run(p, args.threshold, args.group_by, args.last))
+            except RunBeingWritten as e:
+                print(f"{PROG}: skipped {p}: {e} is not valid JSON (a live run writing it?)", file=sys.stderr)
+    except RunFileError as e:
+        raise ToolError(str(e)) from None
     for i, key in enumerate(args.group_by):
         if rows and all(r["group"][i] == UNSET for r in rows):
-            raise SystemExit(f"decomarl.summarise: error: --group-by {key}: not in any run's config.json")
+            raise ToolError(f"--group-by {key}: not in any run's config.json")
     for i, key in enumerate(args.last):
         if rows and all(r["last"][i] is None for r in rows):
-            raise SystemExit(f"decomarl.summarise: error: --last {key}: no run logged it")
+            raise ToolError(f"--last {key}: no run logged it")
     header = ["run", *args.group_by, "seed", "status", "final", "last5", "best", f"first>={args.threshold:g}", "t_env", "wall_s",
               *args.last]
     table = [[r["run"], *r["group"], str(r["seed"]), status_label(r), f"{r['final']:.2f}", f"{r['last5']:.2f}", f"{r['best']:.2f}",
@@ -175,4 +163,8 @@ def format_table(header: list[str], rows: list[list[str]], markdown: bool = Fals
 
 
 if __name__ == "__main__":
-    main()
+    try:
+        main()
+    except ToolError as e:
+        print(e, file=sys.stderr)
+        sys.exit(2)

@@ -137,6 +137,8 @@ def load_recipe(path: str, seeds: list[int] | None = None, cli_updates: list[str
             raw = yaml.safe_load(f)
     except OSError as e:
         raise SweepError(f"{path}: {e.strerror}") from None
+    except UnicodeDecodeError as e:
+        raise SweepError(f"{path}: not a text file (binary data at byte {e.start})") from None
     except yaml.YAMLError as e:
         raise SweepError(f"{path}: not valid YAML ({str(e).splitlines()[0]})") from None
     raw = _keys(path, raw, TOP)
