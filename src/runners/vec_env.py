@@ -2,7 +2,8 @@
 
 Worker processes cannot hang a run. Every wait for a worker's answer (reset, step, info,
 rng_state, set_rng_state) is bounded by ``step_timeout`` (the config's ``env_step_timeout``);
-a worker that does not answer in time is reported and all workers are killed. A worker that
+a worker's start (its process, imports and env build, which it reports once done) has its own,
+generous ``start_timeout``; a worker that does not answer in time is reported and all workers are killed. A worker that
 raises sends its traceback back; a worker that dies is noticed within half a second. Each
 case ends the call with ``EnvWorkerError`` naming the worker and its pid.
 
@@ -37,6 +38,7 @@ StepResult = tuple[float, bool, bool, np.ndarray, np.ndarray]
 
 #: seconds ``close`` waits for the workers (all together) before it kills them
 CLOSE_GRACE = 1.0
+START_TIMEOUT = 900.0  # seconds a worker may take to start (a process, torch's import, the env's build)
 _POLL = 0.5  # how often a wait checks that its worker is still alive
 
 
@@ -96,6 +98,8 @@ def _worker(remote: Any, cfg: dict, plugins: list[str]) -> None:
         env = make_env(FrozenConfig(cfg))
     except Exception:  # noqa: BLE001 - sent to the parent as text
         _send_quietly(remote, ("error", traceback.format_exc()))
+        return
+    if not _send_quietly(remote, ("ok", "ready")):  # started: from here on env_step_timeout applies
         return
     try:
         while True:
@@ -209,12 +213,15 @@ def _kill(procs: list[Any]) -> None:
 class SubprocVecEnv:
     """``n`` envs, each in a spawned worker process.
 
-    ``step_timeout``: the longest any call waits for a worker's answer, in seconds (the first
-    call's wait includes building the env). It may be changed between calls.
+    ``step_timeout``: the longest any call waits for a worker's answer, in seconds, once the
+    worker has started; starting (the process, its imports, building the env) has its own
+    ``start_timeout``. It may be changed between calls.
     """
 
-    def __init__(self, cfg: dict, n: int, plugins: Sequence[str] = (), step_timeout: float = 600.0) -> None:
-        self.step_timeout = float(step_timeout)
+    def __init__(self, cfg: dict, n: int, plugins: Sequence[str] = (), step_timeout: float = 600.0,
+                 start_timeout: float = START_TIMEOUT) -> None:
+        self.step_timeout, self.start_timeout = float(step_timeout), float(start_timeout)
+        self.started: list[bool] = []
         ctx = mp.get_context("spawn")
         self.remotes: list[Any] = []
         self.procs: list[Any] = []
@@ -235,6 +242,7 @@ class SubprocVecEnv:
                     child.close()
                 self.remotes.append(parent)
                 self.procs.append(p)
+                self.started.append(False)
         except BaseException:
             self.close()
             raise
@@ -248,8 +256,19 @@ class SubprocVecEnv:
         pid = self.procs[i].pid
         _kill(self.procs)
         self.close()
+        if cmd == "start":
+            return EnvWorkerError(f"env worker {i} (pid {pid}) did not start within {self.start_timeout:g} s "
+                                  f"(building its env); stopped")
         return EnvWorkerError(f"env worker {i} (pid {pid}) did not answer '{cmd}' within "
                               f"{self.step_timeout:g} s (env_step_timeout); stopped")
+
+    def _await_start(self, ids: Sequence[int]) -> None:
+        """Wait (``start_timeout``) for the workers of ``ids`` that have not said they started."""
+        deadline = time.monotonic() + self.start_timeout
+        for i in ids:
+            if not self.started[i]:
+                self._recv(i, "start", deadline)
+                self.started[i] = True
 
     def _recv(self, i: int, cmd: str, deadline: float) -> Any:
         remote, proc = self.remotes[i], self.procs[i]
@@ -271,6 +290,7 @@ class SubprocVecEnv:
         if not self._finalizer.alive:
             raise EnvWorkerError(f"env workers are closed; cannot '{cmd}'")
         ids = [int(i) for i in ids]
+        self._await_start(ids)
         for i, a in zip(ids, args):
             try:
                 self.remotes[i].send((cmd, a))
