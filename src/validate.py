@@ -7,6 +7,7 @@ import json
 import os
 import sys
 import tempfile
+import traceback
 from typing import Any, Mapping
 
 from .config_loader import ConfigError
@@ -33,7 +34,10 @@ def validate(cfg: Mapping[str, Any], alg_name: str = "", here: bool = True) -> N
         if cfg.get(key):
             _known(key, cfg[key], reg)
     env_cls, learner_cls = envs.get(cfg["env"]), learners.get(cfg["learner"])
-    env_type = env_cls.action_type_for(cfg.get("env_args") or {})
+    try:
+        env_type = env_cls.action_type_for(cfg.get("env_args") or {})
+    except Exception as e:  # noqa: BLE001 - as _built_info: the adapter's check, or an upstream library's
+        raise _build_error(cfg, e) from None
     needs = getattr(learner_cls, "action_type", None)
     if needs and needs != env_type:
         raise ConfigError(f"--config={alg_name}: learner '{cfg['learner']}' needs {needs} actions, but env "
@@ -139,17 +143,31 @@ def _built_info(cfg: FrozenConfig, test: bool) -> EnvInfo:
     try:
         env = make_env(cfg, test=test)
     except Exception as e:  # noqa: BLE001 - ValueError from the adapter, or an upstream library's own check
-        first = (str(e).strip().splitlines() or [""])[0]
-        if test:
-            raise ConfigError(f"test_env_args: the test env could not be built ({first})") from None
-        if isinstance(e, ValueError):
-            raise ConfigError(first) from None
-        raise ConfigError(f"env_args: env '{cfg['env']}' could not be built with these env_args "
-                          f"({type(e).__name__}: {first})") from None
+        raise _build_error(cfg, e, test) from None
     try:
         return env.get_env_info()
     finally:
         env.close()
+
+
+def _build_error(cfg: Mapping[str, Any], e: BaseException, test: bool = False) -> ConfigError:
+    """The one line for an env that could not be built: the adapter's own ValueError (it names its
+    key), else the upstream error with the env_args keys given to the env library."""
+    first = (str(e).strip().splitlines() or [""])[0]
+    if test:
+        return ConfigError(f"test_env_args: the test env could not be built ({first})")
+    if isinstance(e, ValueError) and _raised_here(e):
+        return ConfigError(first)
+    kwargs = (cfg.get("env_args") or {}).get("kwargs") or {}
+    given = f"env_args.kwargs: {', '.join(f'{k}={v!r}' for k, v in kwargs.items())}" if kwargs else "env_args"
+    return ConfigError(f"{given}: env '{cfg['env']}' could not be built with these env_args "
+                       f"({type(e).__name__}: {first})")
+
+
+def _raised_here(e: BaseException) -> bool:
+    """The exception comes from this package's own code (not numpy's or an env library's)."""
+    frames = traceback.extract_tb(e.__traceback__)
+    return bool(frames) and os.path.abspath(frames[-1].filename).startswith(os.path.dirname(os.path.abspath(__file__)))
 
 
 def _env_info(cfg: FrozenConfig) -> EnvInfo:
