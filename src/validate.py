@@ -8,12 +8,13 @@ import os
 import sys
 import tempfile
 import traceback
-from typing import Any, Mapping
+from typing import Any, Iterable, Mapping
 
 from .config_loader import ConfigError
 from .config_view import FrozenConfig
 from .envs.base import EnvInfo
 from .errors import CheckpointError
+from .key_readers import check_given_keys
 from .memory_preflight import check_memory
 from .modules.grouping import AgentGroups
 from .registry import agents, controllers, envs, learners, mixers, runners
@@ -24,10 +25,11 @@ from .utils.run_dir_lock import refuse_if_locked
 from .utils.transfer import declared, read_source, transfer_state
 
 
-def validate(cfg: Mapping[str, Any], alg_name: str = "", here: bool = True) -> None:
+def validate(cfg: Mapping[str, Any], alg_name: str = "", here: bool = True, given: Iterable[str] = ()) -> None:
     """Raise a one-line error for anything that would fail later in the run. ``here``: the run will
     run on this machine (a sweep checking runs for a cluster passes False: whether the GPU that
-    ``device`` names exists is then checked where the run starts)."""
+    ``device`` names exists is then checked where the run starts); ``given``: the keys the command
+    line set (each must be read by the chosen components, ``key_readers``)."""
     for key, reg in (("env", envs), ("learner", learners), ("mac", controllers), ("runner", runners)):
         _known(key, cfg.get(key), reg)
     for key, reg in (("agent", agents), ("actor", agents), ("mixer", mixers)):
@@ -43,6 +45,7 @@ def validate(cfg: Mapping[str, Any], alg_name: str = "", here: bool = True) -> N
         raise ConfigError(f"--config={alg_name}: learner '{cfg['learner']}' needs {needs} actions, but env "
                           f"'{cfg['env']}' with these env_args has {env_type} actions")
     _related_keys(cfg, here)
+    check_given_keys(cfg, given)
     if hasattr(learner_cls, "check_config"):  # a learner's own constraints (e.g. JAD3's joint update needs a mixer)
         try:
             learner_cls.check_config(cfg)
