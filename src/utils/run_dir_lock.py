@@ -44,7 +44,10 @@ class RunDirLock:
     def __init__(self, run_dir: str, key: str = "resume") -> None:
         self.path = os.path.join(run_dir, LOCK_FILE)
         try:
-            self.file: IO[str] | None = open(self.path, "a+")
+            open(self.path, "a").close()
+            # held read-only: no file of the run stays open for writing (a file system with one
+            # cannot be remounted read-only, and a full disk would have nothing to do with it)
+            self.file: IO[str] | None = open(self.path)
         except OSError as e:
             raise ConfigError(f"{key}={run_dir}: cannot write {describe(e)}") from None
         try:
@@ -54,10 +57,12 @@ class RunDirLock:
             self.release()
             raise ConfigError(f"{key}={run_dir}: the run is in use by process {pid} (it holds {self.path}); "
                               f"wait for it to end or stop it first") from None
-        self.file.seek(0)
-        self.file.truncate()
-        self.file.write(f"{os.getpid()}\n")
-        self.file.flush()
+        try:
+            with open(self.path, "w") as f:  # the holder's pid, for the message above
+                f.write(f"{os.getpid()}\n")
+        except OSError as e:
+            self.release()
+            raise ConfigError(f"{key}={run_dir}: cannot write {describe(e)}") from None
 
     def release(self) -> None:
         if self.file is not None:
