@@ -29,16 +29,17 @@ from sacred.utils import SacredError, apply_backspaces_and_linefeeds, ensure_wel
 
 from decomarl.config_loader import ConfigError, command_line_values, build_config, flatten, layer_paths, load_layers
 from decomarl.config_view import FrozenConfig
-from decomarl.errors import RunError, RunInterrupted
+from decomarl.errors import RunError, RunInterrupted, RunIOError
 from decomarl.registry import RegistryError, load_components
-from decomarl.resume_config import resumed_config
+from decomarl.resume_config import finished_at, resumed_config
 from decomarl.validate import check_resume_alone, check_resume_dir, validate
 from decomarl.run import Experiment as Training, run_experiment
 from decomarl.seed_runs import SeedHub
 from decomarl.utils.logging import Logger, close_logger, console_logger, replica_logger
 from decomarl.utils.observers import build_observers, run_root
 from decomarl.utils.run_dir_file import RUN_DIR_FILE, record_run_dir
-from decomarl.utils.sacred_files import flush_run
+from decomarl.utils.io_errors import is_disk_error, run_io_error
+from decomarl.utils.sacred_files import final_write_error, flush_run
 
 SETTINGS.CAPTURE_MODE = "sys"  # "fd" drops the tail of cout.txt under load
 SETTINGS.DEFAULT_BEAT_INTERVAL = 0  # no heartbeat thread: the loop flushes at log intervals (flush_run)
@@ -83,6 +84,10 @@ def prepare(argv: list[str], here: bool = True) -> tuple[str, str, dict[str, Any
         for run_dir in resume_dirs(cfg["resume"]):
             check_resume_dir(run_dir)
             member, added = resumed_config(alg, env, run_dir, {**flat, "resume": run_dir})
+            done = finished_at(run_dir, int(member["t_max"]))
+            if done is not None:
+                raise NothingToResume(f"resume={run_dir}: the run COMPLETED at t_env {done} (t_max "
+                                      f"{member['t_max']}); nothing to do, nothing written (raise t_max to train on)")
             members.append(member)
         if added:
             console_logger().warning("resume: keys added since this run started take today's defaults: "
@@ -90,8 +95,12 @@ def prepare(argv: list[str], here: bool = True) -> tuple[str, str, dict[str, Any
     cfg = members[0] if len(members) == 1 else resumed_group(members)  # before the envs are built
     load_components(cfg.get("plugins") or [])
     for member in members:
-        validate(member, alg_name=alg, here=here)
+        validate(member, alg_name=alg, here=here, given=flat)
     return alg, env, load_layers(alg, env), rest, cfg
+
+
+class NothingToResume(Exception):
+    """``resume`` of a run that already completed its ``t_max``: said in one line, exit 0."""
 
 
 def with_new_keys(layers: dict[str, Any], cfg: dict[str, Any]) -> dict[str, Any]:
@@ -127,21 +136,36 @@ def make_experiment(alg: str, env: str, layers: dict[str, Any], body: Body = run
     def _main(_run, _config):  # noqa: ANN001 - Sacred injects these
         cfg = FrozenConfig(_config)
         run_dir = _run.observers[0].dir if _run.observers else None
+        _run.info.update(config=stem(alg), env_config=stem(env))  # info.json: what a resume must repeat
         tb_dir = os.path.join(run_dir, "tb") if (run_dir and cfg.use_tensorboard) else None
         logger = Logger(console(run_dir) if console else console_logger(), _run, tb_dir, flush=lambda: flush_run(_run))
         logger.console.info(f"run directory: {run_dir}" + (" (resumed)" if cfg.resume else ""))
         if run_dir and os.environ.get(RUN_DIR_FILE):
             record_run_dir(os.environ[RUN_DIR_FILE], run_dir)
         logger.console.info("config layers: " + " <- ".join(os.path.relpath(p) for p in layer_paths(alg, env)))
+        ended = False  # the body returned: a failed last flush then fails the run
         try:
-            return body(cfg, logger, run_dir)
+            result = body(cfg, logger, run_dir)
+            ended = True
+            return result
         except RunError as e:
             logger.console.error(str(e))  # into cout.txt too
             raise
+        except OSError as e:
+            if not is_disk_error(e):
+                raise
+            error = run_io_error(e, run_dir)
+            logger.console.error(str(error))
+            raise error from e
         finally:
-            flush_run(_run)
-            if console:
-                close_logger(logger.console)
+            try:
+                flush_run(_run)
+            except RunIOError:
+                if ended:
+                    raise
+            finally:
+                if console:
+                    close_logger(logger.console)
 
     return ex
 
@@ -166,7 +190,7 @@ def run_sacred(ex: Experiment, argv: list[str], normalise: Callable[[dict], dict
         run = ex.run(args.get("COMMAND") or ex.default_command, config_updates, named_configs, info={},
                      meta_info={}, options=args)
     except RunError as e:
-        print(f"decomarl: error: {label}{e}", file=sys.stderr)
+        print(f"decomarl: error: {label}{e}{final_write_error(ex.observers)}", file=sys.stderr)
         return 1
     except RunInterrupted as e:
         print(f"decomarl: interrupted: {label}{e}", file=sys.stderr)
@@ -267,6 +291,9 @@ def main(argv: list[str]) -> int:
     except (ConfigError, RegistryError, ValueError, FileNotFoundError) as e:
         print(f"decomarl: error: {e}", file=sys.stderr)
         return 2
+    except NothingToResume as e:
+        print(f"decomarl: {e}", file=sys.stderr)
+        return 0
     if cfg.get("seeds"):
         return run_seeds(alg, env, layers, cfg, [argv[0], *rest])
     ex = make_experiment(alg, env, cfg if cfg.get("resume") else with_new_keys(layers, cfg))

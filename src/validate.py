@@ -7,24 +7,29 @@ import json
 import os
 import sys
 import tempfile
-from typing import Any, Mapping
+import traceback
+from typing import Any, Iterable, Mapping
 
 from .config_view import FrozenConfig
 from .contracts import check_fit
 from .envs.base import EnvInfo
 from .errors import CheckpointError, ConfigError
+from .key_readers import check_given_keys
+from .memory_preflight import check_memory
 from .modules.grouping import AgentGroups
 from .registry import agents, buffers, controllers, envs, learners, mixers, runners
 from .runners.make_env import make_env
-from .utils.checkpoint import check_fits, check_meta, load_checkpoint, run_meta
+from .utils.checkpoint import check_fits, check_meta, check_weights_finite, load_checkpoint, run_meta
 from .utils.device import resolve_device
+from .utils.run_dir_lock import refuse_if_locked
 from .utils.transfer import declared, read_source, transfer_state
 
 
-def validate(cfg: Mapping[str, Any], alg_name: str = "", here: bool = True) -> None:
+def validate(cfg: Mapping[str, Any], alg_name: str = "", here: bool = True, given: Iterable[str] = ()) -> None:
     """Raise a one-line error for anything that would fail later in the run. ``here``: the run will
     run on this machine (a sweep checking runs for a cluster passes False: whether the GPU that
-    ``device`` names exists is then checked where the run starts)."""
+    ``device`` names exists is then checked where the run starts); ``given``: the keys the command
+    line set (each must be read by the chosen components, ``key_readers``)."""
     for key, reg in (("env", envs), ("learner", learners), ("mac", controllers), ("runner", runners)):
         _known(key, cfg.get(key), reg)
     for key, reg in (("agent", agents), ("actor", agents), ("mixer", mixers)):
@@ -33,6 +38,7 @@ def validate(cfg: Mapping[str, Any], alg_name: str = "", here: bool = True) -> N
     learner_cls = learners.get(cfg["learner"])
     check_components_fit(cfg, alg_name)
     _related_keys(cfg, here)
+    check_given_keys(cfg, given)
     if hasattr(learner_cls, "check_config"):  # a learner's own constraints (e.g. JAD3's joint update needs a mixer)
         try:
             learner_cls.check_config(cfg)
@@ -53,6 +59,8 @@ def validate(cfg: Mapping[str, Any], alg_name: str = "", here: bool = True) -> N
                 component.check_env(info, frozen)
             except ValueError as e:
                 raise ConfigError(str(e)) from None
+    if here:  # before anything is allocated (a sweep for a cluster checks where the run starts)
+        check_memory(frozen, info)
     check_results_path(str(cfg.get("local_results_path", "results")))
     if cfg.get("resume"):
         check_resume_dir(str(cfg["resume"]))
@@ -67,7 +75,10 @@ def check_components_fit(cfg: Mapping[str, Any], alg_name: str = "") -> None:
     """The learner's declared needs (``contracts``) against what the env, controller, runner and
     buffer declare, before anything is built."""
     learner_cls = learners.get(cfg["learner"])
-    env_type = envs.get(cfg["env"]).action_type_for(cfg.get("env_args") or {})
+    try:
+        env_type = envs.get(cfg["env"]).action_type_for(cfg.get("env_args") or {})
+    except Exception as e:  # noqa: BLE001 - as _built_info: the adapter's check, or an upstream library's
+        raise _build_error(cfg, e) from None
     buffer_cls = buffers.get(learner_cls.buffer)
     try:
         check_fit(cfg, env_type, learner_cls, controllers.get(cfg["mac"]), runners.get(cfg["runner"]), buffer_cls,
@@ -130,6 +141,7 @@ def check_resume_dir(path: str) -> None:
     run_json = os.path.join(path, "run.json")
     if not os.path.isfile(run_json):
         raise ConfigError(f"resume={path}: not a run directory (no run.json)")
+    refuse_if_locked(path, "resume")
     try:
         with open(run_json) as f:
             json.load(f)
@@ -143,17 +155,31 @@ def _built_info(cfg: FrozenConfig, test: bool) -> EnvInfo:
     try:
         env = make_env(cfg, test=test)
     except Exception as e:  # noqa: BLE001 - ValueError from the adapter, or an upstream library's own check
-        first = (str(e).strip().splitlines() or [""])[0]
-        if test:
-            raise ConfigError(f"test_env_args: the test env could not be built ({first})") from None
-        if isinstance(e, ValueError):
-            raise ConfigError(first) from None
-        raise ConfigError(f"env_args: env '{cfg['env']}' could not be built with these env_args "
-                          f"({type(e).__name__}: {first})") from None
+        raise _build_error(cfg, e, test) from None
     try:
         return env.get_env_info()
     finally:
         env.close()
+
+
+def _build_error(cfg: Mapping[str, Any], e: BaseException, test: bool = False) -> ConfigError:
+    """The one line for an env that could not be built: the adapter's own ValueError (it names its
+    key), else the upstream error with the env_args keys given to the env library."""
+    first = (str(e).strip().splitlines() or [""])[0]
+    if test:
+        return ConfigError(f"test_env_args: the test env could not be built ({first})")
+    if isinstance(e, ValueError) and _raised_here(e):
+        return ConfigError(first)
+    kwargs = (cfg.get("env_args") or {}).get("kwargs") or {}
+    given = f"env_args.kwargs: {', '.join(f'{k}={v!r}' for k, v in kwargs.items())}" if kwargs else "env_args"
+    return ConfigError(f"{given}: env '{cfg['env']}' could not be built with these env_args "
+                       f"({type(e).__name__}: {first})")
+
+
+def _raised_here(e: BaseException) -> bool:
+    """The exception comes from this package's own code (not numpy's or an env library's)."""
+    frames = traceback.extract_tb(e.__traceback__)
+    return bool(frames) and os.path.abspath(frames[-1].filename).startswith(os.path.dirname(os.path.abspath(__file__)))
 
 
 def _env_info(cfg: FrozenConfig) -> EnvInfo:
@@ -168,8 +194,17 @@ def _env_info(cfg: FrozenConfig) -> EnvInfo:
 
 def check_results_path(path: str) -> None:
     """``local_results_path`` is a folder this process can create files in (or can create)."""
+    if not path.strip():
+        raise ConfigError("local_results_path: empty; give a folder (e.g. results)")
     probe = os.path.abspath(path)
+    too_long = [p for p in probe.split(os.sep) if len(os.fsencode(p)) > 255]
+    if too_long or len(os.fsencode(probe)) > 3800:  # PATH_MAX 4096, less the run dir's own names
+        what = f"the name {too_long[0][:40]}... is {len(too_long[0])} characters (at most 255)" if too_long \
+            else f"the path is {len(probe)} characters (runs need at most 3800)"
+        raise ConfigError(f"local_results_path={path}: too long: {what}")
     while not os.path.exists(probe):
+        if os.path.islink(probe):
+            raise ConfigError(f"local_results_path={path}: {probe} is a dangling symlink (to {os.readlink(probe)})")
         parent = os.path.dirname(probe)
         if parent == probe:
             break
@@ -189,6 +224,7 @@ def check_checkpoint(cfg: FrozenConfig, info: EnvInfo, source: str, load_step: i
     cfg = FrozenConfig({"seed": 0, **cfg.to_dict()})  # Sacred adds the seed later; shapes do not depend on it
     try:
         path, ckpt = load_checkpoint(source, load_step, warn=_warn)
+        check_weights_finite(path, ckpt)
         check_meta(path, ckpt, run_meta(cfg, info))
         mac = controllers.get(cfg.mac)(info, cfg)
         learner = learners.get(cfg.learner)(mac, info, cfg)

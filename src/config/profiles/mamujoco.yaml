@@ -12,3 +12,4 @@ env_args:                 # dict | passed to the env adapter
   add_root_obs: false    # bool | true: the root joint's qpos/qvel (Swimmer: its "sliders") in every observation
   max_episode_steps: 1000  # int [1, inf) | time limit (truncation)
 t_max: 4000000
+buffer_size: 1000000   # transitions (the MaMuJoCo methods all use transition buffers)
