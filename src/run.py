@@ -56,8 +56,7 @@ class LoopState:
     pending_updates: int = 0  # updates still owed to the round just collected
     owed_updates: int = 0  # update_schedule=episode: updates earned since the last episode ended
     n_updates: int = 0
-    tested_at: int = -1  # t_env of the last test and its stats (the final test is not logged twice)
-    test_stats: dict[str, float] = field(default_factory=dict)
+    test_stats: dict[str, float] = field(default_factory=dict)  # the stats of the test at last_test
 
 
 class Experiment:
@@ -148,7 +147,7 @@ class Experiment:
         for k, v in stats.items():
             self.logger.log_stat(k, v, self.runner.t_env)
         self.loop.best_test = max(self.loop.best_test, stats["test_return_mean"])
-        self.loop.tested_at, self.loop.test_stats = self.runner.t_env, dict(stats)
+        self.loop.test_stats = dict(stats)
         self.logger.flush()
         return stats
 
@@ -267,7 +266,7 @@ class Experiment:
     def end(self) -> dict[str, float]:
         """The final test and checkpoint; the run's result."""
         self.bar.close()
-        tested = self.loop.tested_at == self.runner.t_env  # the last round's test: one point per step
+        tested = self.loop.test_stats and self.loop.last_test == self.runner.t_env  # one point per step
         final = dict(self.loop.test_stats) if tested else self.test()
         if self.cfg.save_model:
             self.save()
