@@ -5,13 +5,13 @@ from setuptools import find_packages, setup
 PACKAGES = ["decomarl"] + [f"decomarl.{p}" for p in find_packages("src")]
 
 EXTRAS = {
-    "plots": ["matplotlib>=3.7"],  # python -m decomarl.plot
-    "render": ["imageio>=2.28"],  # python -m decomarl.render (GIFs)
+    "plots": ["matplotlib>=3.7"],  # python -m decomarl.studies.plot
+    "render": ["imageio>=2.28"],  # python -m decomarl.studies.render (GIFs)
     "sql": ["SQLAlchemy>=2.0", "psycopg2-binary"],  # observers=[file,sql]
     "mongo": ["pymongo"],  # observers=[file,mongo]
     "wandb": ["wandb>=0.19"],  # observers=[file,wandb]
-    "slurm": ["submitit>=1.5"],  # python -m decomarl.sweep --backend slurm
-    "ray": ["ray[default]>=2.9"],  # python -m decomarl.sweep --backend ray
+    "slurm": ["submitit>=1.5"],  # python -m decomarl.studies.sweep --backend slurm
+    "ray": ["ray[default]>=2.9"],  # python -m decomarl.studies.sweep --backend ray
 }
 # the tests exercise every extra (and mongomock stands in for a MongoDB server)
 EXTRAS["test"] = ["pytest", "mongomock", *sorted({dep for deps in EXTRAS.values() for dep in deps})]

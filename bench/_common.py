@@ -1,4 +1,4 @@
-"""Shared setup for the bench scripts: a real QMIX/Pistonball Experiment with a filled buffer."""
+"""Shared setup for the bench scripts: a real QMIX/Pistonball Trainer with a filled buffer."""
 from __future__ import annotations
 
 import logging
@@ -7,11 +7,11 @@ from typing import Any
 
 def make_experiment(threads: int = 1, n_episodes: int = 20, overrides: dict | None = None,
                     alg: str = "qmix", env: str = "pistonball") -> Any:
-    from decomarl.config_loader import build_config
-    from decomarl.config_view import FrozenConfig
+    from decomarl.config.loader import build_config
+    from decomarl.config.view import FrozenConfig
     from decomarl.registry import load_components
-    from decomarl.run import Experiment
-    from decomarl.utils.logging import Logger, console_logger
+    from decomarl.training.trainer import Trainer
+    from decomarl.records.logging import Logger, console_logger
 
     ov = {"seed": 0, "use_tensorboard": False, "use_tqdm": False, "save_model": False, "torch_threads": threads}
     ov.update(overrides or {})
@@ -19,7 +19,7 @@ def make_experiment(threads: int = 1, n_episodes: int = 20, overrides: dict | No
     load_components(cfg.get("plugins") or [])
     log = console_logger()
     log.setLevel(logging.WARNING)
-    exp = Experiment(FrozenConfig(cfg), Logger(log, None, None), None)
+    exp = Trainer(FrozenConfig(cfg), Logger(log, None, None), None)
     for _ in range(n_episodes):  # random-ish (ε = 1) episodes, mostly full length
         rec, _ = exp.runner.run(test_mode=False)
         exp.buffer.insert(rec)

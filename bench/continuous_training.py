@@ -19,18 +19,18 @@ import numpy as np
 
 
 def experiment(alg: str, env: str, overrides: dict):
-    from decomarl.config_loader import build_config
-    from decomarl.config_view import FrozenConfig
+    from decomarl.config.loader import build_config
+    from decomarl.config.view import FrozenConfig
     from decomarl.registry import load_components
-    from decomarl.run import Experiment
-    from decomarl.utils.logging import Logger, console_logger
+    from decomarl.training.trainer import Trainer
+    from decomarl.records.logging import Logger, console_logger
 
     cfg = build_config(alg, env, {"seed": 0, "use_tensorboard": False, "use_tqdm": False, "save_model": False,
                                   "test_nepisode": 2, **overrides})
     load_components()
     log = console_logger()
     log.setLevel(logging.WARNING)
-    return Experiment(FrozenConfig(cfg), Logger(log, None, None), None)
+    return Trainer(FrozenConfig(cfg), Logger(log, None, None), None)
 
 
 def raw_env_rate(exp, steps: int) -> float:

@@ -1,6 +1,6 @@
 """One learner update of each method on the CPU and, where torch sees one, on a CUDA GPU.
 
-For each case the real ``Experiment`` is built with ``device=<d>`` (15-piston Pistonball, the
+For each case the real ``Trainer`` is built with ``device=<d>`` (15-piston Pistonball, the
 method's own YAML), its buffer filled from real episodes, and ``--reps`` updates on one sampled
 batch are timed by wall clock (``torch.cuda.synchronize`` around each on a GPU) after two
 warm-up updates. Printed: the median ms per update on each device and the CPU / GPU ratio.

@@ -1,6 +1,6 @@
 """How far each learner's update is from its arithmetic floor.
 
-For each case, a real Experiment (the method's config files, the env named) is built, its buffer
+For each case, a real Trainer (the method's config files, the env named) is built, its buffer
 filled with exploration data, and one update (``learner.train``) on a batch of the config's size
 is:
 
@@ -64,23 +64,23 @@ class Row:
 
 
 def build(alg: str, env: str, overrides: dict[str, Any], threads: int) -> Any:
-    """The Experiment of ``--config=alg --env-config=env with overrides`` (no run dir)."""
-    from decomarl.config_loader import build_config
-    from decomarl.config_view import FrozenConfig
+    """The Trainer of ``--config=alg --env-config=env with overrides`` (no run dir)."""
+    from decomarl.config.loader import build_config
+    from decomarl.config.view import FrozenConfig
     from decomarl.registry import load_components
-    from decomarl.run import Experiment
-    from decomarl.utils.logging import Logger, console_logger
+    from decomarl.training.trainer import Trainer
+    from decomarl.records.logging import Logger, console_logger
 
     cfg = build_config(alg, env, {**QUIET, "torch_threads": threads, **overrides})
     load_components(cfg.get("plugins") or [])
     log = console_logger()
     log.setLevel(logging.WARNING)
-    return Experiment(FrozenConfig(cfg), Logger(log, None, None), None)
+    return Trainer(FrozenConfig(cfg), Logger(log, None, None), None)
 
 
 def compiles(alg: str, env: str) -> bool:
     """Whether the method's losses have a ``compile`` switch (the actor-critic learners)."""
-    from decomarl.config_loader import build_config
+    from decomarl.config.loader import build_config
 
     return "compile" in build_config(alg, env, dict(QUIET))
 

@@ -1,7 +1,7 @@
 """QMIX on 15-piston Pistonball: collection, learner and whole-loop throughput.
 
-Builds the real Experiment (decomarl.run.Experiment) from the qmix/pistonball configs, then runs
-the training loop of Experiment.train() by hand (episode -> insert -> one update per episode, test
+Builds the real Trainer (decomarl.training.trainer.Trainer) from the qmix/pistonball configs, then runs
+the training loop of Trainer.train() by hand (episode -> insert -> one update per episode, test
 phases every test_interval) and times each piece. Afterwards it times isolated learner updates on
 batches of full-length episodes, split into the learner's stages.
 
@@ -26,12 +26,12 @@ def main() -> None:
     args = p.parse_args()
 
     import yaml
-    from decomarl.config_loader import build_config
-    from decomarl.config_view import FrozenConfig
+    from decomarl.config.loader import build_config
+    from decomarl.config.view import FrozenConfig
     from decomarl.learners import q_learner as ql_mod
     from decomarl.registry import load_components
-    from decomarl.run import Experiment
-    from decomarl.utils.logging import Logger, console_logger
+    from decomarl.training.trainer import Trainer
+    from decomarl.records.logging import Logger, console_logger
 
     overrides = {"seed": 0, "t_max": args.t_max, "use_tensorboard": False, "use_tqdm": False,
                  "save_model": False, "torch_threads": args.threads}
@@ -41,7 +41,7 @@ def main() -> None:
     cfg = build_config("qmix", "pistonball", overrides)
     load_components(cfg.get("plugins") or [])
     cfg = FrozenConfig(cfg)
-    exp = Experiment(cfg, Logger(console_logger(), None, None), None)
+    exp = Trainer(cfg, Logger(console_logger(), None, None), None)
     runner, buffer, learner = exp.runner, exp.buffer, exp.learner
     bs = int(cfg.batch_size)
     import os

@@ -10,7 +10,7 @@ CleanRL then DecoMARL, each in its own process; every run is timed over its trai
 
 * CleanRL: from its ``start_time`` (after imports, env and networks) to the end of its step loop.
 * DecoMARL (``src/main.py --config=td3 --env-config=swimmer``, MaMuJoCo Swimmer 2x1 seen as one
-  agent): from the end of the test episode that ``Experiment.train`` always runs first to the last
+  agent): from the end of the test episode that ``Trainer.train`` always runs first to the last
   log line before the final test (Sacred's metric timestamps in ``metrics.json``), so neither
   test episode (one each, ``test_nepisode=1``) is in its loop time.
 

@@ -394,8 +394,8 @@ def setup_peer(args: argparse.Namespace, mujoco: bool = False) -> tuple[str, str
 
 
 def our_config(overrides: dict[str, Any] | None = None, ours: tuple[str, str] = OUR_CONFIG) -> Any:
-    from decomarl.config_loader import build_config
-    from decomarl.config_view import FrozenConfig
+    from decomarl.config.loader import build_config
+    from decomarl.config.view import FrozenConfig
     from decomarl.registry import load_components
 
     load_components()

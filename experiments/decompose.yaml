@@ -4,7 +4,7 @@
 # has the same networks (256 units), batch, buffer, learning rates, start steps and env-step
 # budget; only the method and the partition differ. TD3 runs on partition 1 (the whole action as
 # one agent), which is the env's own action vector. Pick the robot on the command line:
-#   python -m decomarl.experiment experiments/decompose.yaml --seeds 1 2 3 with env_args.id=Walker2d-v5 t_max=300000
+#   python -m decomarl experiment experiments/decompose.yaml --seeds 1 2 3 with env_args.id=Walker2d-v5 t_max=300000
 # The figure (<out>/decompose.png) draws each variant's mean test return with a ±1 std band.
 description: >-
   TD3 on the single-agent view against JAD3 and FACMAC on the robot's limbs (partition auto) and

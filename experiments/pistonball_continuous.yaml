@@ -1,7 +1,7 @@
 # Continuous Pistonball, 15 pistons (SPEC §6, thesis §7.2): JAD3 with the individual and the
 # joint actor update, FACMAC, continuous IQL, MADDPG and single-agent TD3, each with the thesis's
 # saved configurations (src/config/algs/<alg>.yaml; docs/thesis_configs.md §3), 5 seeds, 100k env steps each.
-#   python -m decomarl.experiment experiments/pistonball_continuous.yaml --backend slurm --partition cpu
+#   python -m decomarl experiment experiments/pistonball_continuous.yaml --backend slurm --partition cpu
 description: >-
   JAD3 (individual and joint actor update), FACMAC, continuous IQL, MADDPG and TD3 on continuous
   Pistonball with 15 pistons, 100k env steps, 5 seeds. The thesis: JAD3 individual optimal in

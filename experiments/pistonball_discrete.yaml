@@ -2,7 +2,7 @@
 # the thesis's saved configurations (src/config/algs/{qmix,vdn,iql}.yaml; docs/thesis_configs.md §5),
 # 5 seeds, 100k env steps each, tested as those configurations: 25 episodes every 1,000 steps,
 # the first seeded with the run's seed and the rest continuing its env.
-#   python -m decomarl.experiment experiments/pistonball_discrete.yaml --backend local --parallel 2
+#   python -m decomarl experiment experiments/pistonball_discrete.yaml --backend local --parallel 2
 description: >-
   QMIX, VDN and IQL on discrete Pistonball with 15 pistons, 100k env steps, 5 seeds. The thesis
   finds every run optimal (test return ~95) by about 60k steps.

@@ -1,7 +1,7 @@
 # ManyAgent Swimmer 10x2 (SPEC §6, thesis §7.3): JAD3 with two actors and two critics (the first
 # agent / the other nine: src/config/algs/jad3/swimmer_10x2.yaml) and FACMAC with two actors and a
 # shared critic, 4M env steps with 8 envs and 1,000 updates per 8,000 steps, 5 seeds.
-#   python -m decomarl.experiment experiments/swimmer_10x2.yaml --backend slurm --partition cpu
+#   python -m decomarl experiment experiments/swimmer_10x2.yaml --backend slurm --partition cpu
 description: >-
   JAD3 and FACMAC on ManyAgent Swimmer 10x2, 4M env steps (8 envs, 1,000 updates per 8,000
   steps), 5 seeds. The thesis: JAD3 a mean of 400 by 2M and ~500 at the end, FACMAC ~500.

@@ -8,7 +8,7 @@
 # docs/thesis_configs.md §8.1), beside JAD3 trained on 10x2 from scratch. Per-agent observations
 # hold only the agent's own joints (agent_obsk 0), so the networks fit both bodies. "@jad3_2x2" is
 # the run dir of step jad3_2x2 with the same seed.
-#   python -m decomarl.experiment experiments/swimmer_10x2_from_2x2.yaml --backend slurm --partition cpu
+#   python -m decomarl experiment experiments/swimmer_10x2_from_2x2.yaml --backend slurm --partition cpu
 description: >-
   JAD3 two actors and two critics (first agent / rest) on ManyAgent Swimmer 2x2, then fine-tuned
   on 10x2 from its weights, against 10x2 from scratch; 4M env steps each, 5 seeds. The thesis: the

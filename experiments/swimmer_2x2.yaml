@@ -1,7 +1,7 @@
 # ManyAgent Swimmer 2x2 (SPEC §6, thesis §7.3): JAD3 (individual actor update, independent
 # critics: src/config/algs/jad3/swimmer.yaml) and FACMAC, 4M env steps with 8 envs and 1,000
 # updates per 8,000 steps (config/envs/swimmer.yaml), 5 seeds.
-#   python -m decomarl.experiment experiments/swimmer_2x2.yaml --backend slurm --partition cpu
+#   python -m decomarl experiment experiments/swimmer_2x2.yaml --backend slurm --partition cpu
 description: >-
   JAD3 and FACMAC on ManyAgent Swimmer 2x2, 4M env steps (8 envs, 1,000 updates per 8,000
   steps), 5 seeds. The thesis: best MARL policy ~250; every JAD3 run reaches 200 before 2M.

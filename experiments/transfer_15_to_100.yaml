@@ -4,7 +4,7 @@
 # configuration qmix/qmix_100_fine_tune_config.json, docs/thesis_configs.md §6). "@qmix_15" is
 # the run dir of step qmix_15 with the same seed, so each seed's 100-piston runs start from that
 # seed's 15-piston run.
-#   python -m decomarl.experiment experiments/transfer_15_to_100.yaml --backend slurm --partition cpu
+#   python -m decomarl experiment experiments/transfer_15_to_100.yaml --backend slurm --partition cpu
 description: >-
   QMIX on 15 pistons (100k steps), then on 100 pistons from its agent weights: evaluated without
   training, and fine-tuned for 50k steps. The thesis: return 90 (length 40) without training;

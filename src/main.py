@@ -10,11 +10,9 @@ run.json); SIGTERM / SIGINT end it with a checkpoint, status INTERRUPTED and exi
 from __future__ import annotations
 
 import copy
-import logging
 import os
 import signal
 import sys
-import threading
 from typing import Any, Callable
 
 import warnings
@@ -27,19 +25,19 @@ from sacred import SETTINGS, Experiment  # noqa: E402
 from sacred.arg_parser import get_config_updates
 from sacred.utils import SacredError, apply_backspaces_and_linefeeds, ensure_wellformed_argv, format_sacred_error
 
-from decomarl.config_loader import ConfigError, command_line_values, build_config, flatten, layer_paths, load_layers
-from decomarl.config_view import FrozenConfig
+from decomarl.config.loader import ConfigError, command_line_values, build_config, flatten, layer_paths, load_layers
+from decomarl.config.view import FrozenConfig
 from decomarl.errors import RunError, RunInterrupted, RunIOError
 from decomarl.registry import RegistryError, load_components
-from decomarl.resume_config import finished_at, resumed_config
-from decomarl.validate import check_resume_alone, check_resume_dir, validate
-from decomarl.run import Experiment as Training, run_experiment
-from decomarl.seed_runs import SeedHub
-from decomarl.utils.logging import Logger, close_logger, console_logger, replica_logger
-from decomarl.utils.observers import build_observers, run_root
-from decomarl.utils.run_dir_file import RUN_DIR_FILE, record_run_dir
-from decomarl.utils.io_errors import is_disk_error, run_io_error
-from decomarl.utils.sacred_files import final_write_error, flush_run
+from decomarl.config.resume import finished_at, resumed_config
+from decomarl.config.validate import check_resume_alone, check_resume_dir, validate
+from decomarl.training.seeds import SeedRunner, seed_runs
+from decomarl.training.trainer import train_run
+from decomarl.records.logging import Logger, console_logger
+from decomarl.records.observers import build_observers, run_root
+from decomarl.records.run_dir_file import RUN_DIR_FILE, record_run_dir
+from decomarl.records.io_errors import is_disk_error, run_io_error
+from decomarl.records.sacred_files import final_write_error, flush_run
 
 SETTINGS.CAPTURE_MODE = "sys"  # "fd" drops the tail of cout.txt under load
 SETTINGS.DEFAULT_BEAT_INTERVAL = 0  # no heartbeat thread: the loop flushes at log intervals (flush_run)
@@ -92,7 +90,7 @@ def prepare(argv: list[str], here: bool = True) -> tuple[str, str, dict[str, Any
         if added:
             console_logger().warning("resume: keys added since this run started take today's defaults: "
                                      + ", ".join(f"{k}={v!r}" for k, v in flatten(member).items() if k in added))
-    cfg = members[0] if len(members) == 1 else resumed_group(members)  # before the envs are built
+    cfg = members[0] if len(members) == 1 else {**members[0], "resume": [m["resume"] for m in members]}
     load_components(cfg.get("plugins") or [])
     for member in members:
         validate(member, alg_name=alg, here=here, given=flat)
@@ -123,10 +121,8 @@ def with_new_keys(layers: dict[str, Any], cfg: dict[str, Any]) -> dict[str, Any]
 Body = Callable[[FrozenConfig, Logger, "str | None"], dict]
 
 
-def make_experiment(alg: str, env: str, layers: dict[str, Any], body: Body = run_experiment,
-                    console: Callable[["str | None"], logging.Logger] | None = None) -> Experiment:
-    """The Sacred experiment of one run: its main function trains with ``body(cfg, logger, run
-    dir)``; ``console(run dir)``: the run's console logger (default: the process's)."""
+def make_experiment(alg: str, env: str, layers: dict[str, Any], body: Body = train_run) -> Experiment:
+    """The Sacred experiment of one run: its main function trains with ``body(cfg, logger, run dir)``."""
     ex = Experiment("decomarl", save_git_info=False)
     ex.captured_out_filter = apply_backspaces_and_linefeeds
     ex.add_config(layers)
@@ -138,7 +134,7 @@ def make_experiment(alg: str, env: str, layers: dict[str, Any], body: Body = run
         run_dir = _run.observers[0].dir if _run.observers else None
         _run.info.update(config=stem(alg), env_config=stem(env))  # info.json: what a resume must repeat
         tb_dir = os.path.join(run_dir, "tb") if (run_dir and cfg.use_tensorboard) else None
-        logger = Logger(console(run_dir) if console else console_logger(), _run, tb_dir, flush=lambda: flush_run(_run))
+        logger = Logger(console_logger(), _run, tb_dir, flush=lambda: flush_run(_run))
         logger.console.info(f"run directory: {run_dir}" + (" (resumed)" if cfg.resume else ""))
         if run_dir and os.environ.get(RUN_DIR_FILE):
             record_run_dir(os.environ[RUN_DIR_FILE], run_dir)
@@ -163,40 +159,31 @@ def make_experiment(alg: str, env: str, layers: dict[str, Any], body: Body = run
             except RunIOError:
                 if ended:
                     raise
-            finally:
-                if console:
-                    close_logger(logger.console)
 
     return ex
 
 
-def run_sacred(ex: Experiment, argv: list[str], normalise: Callable[[dict], dict] = dict,
-               capture: str | None = None, label: str = "") -> int:
+def run_sacred(ex: Experiment, argv: list[str], normalise: Callable[[dict], dict] = dict) -> int:
     """Sacred's ``run_commandline`` with one-line errors: a ``RunError`` prints its message (the
     traceback is in run.json), an interrupt its signal; anything else is a bug and shows its traceback.
-    ``normalise``: applied to the parsed ``with`` updates (``[a,b]`` lists, as the config check read them);
-    ``capture``: Sacred's capture mode for this run (default: ``SETTINGS.CAPTURE_MODE``);
-    ``label``: put before those lines (``[seed 3] ``: which of a process's runs)."""
+    ``normalise``: applied to the parsed ``with`` updates (``[a,b]`` lists, as the config check read them)."""
     argv = ensure_wellformed_argv(argv)
     short_usage, _, internal_usage = ex.get_usage()
     args = docopt(internal_usage, [str(a) for a in argv[1:]], default_help=False)
     config_updates, named_configs = get_config_updates(args["UPDATE"])
     config_updates = normalise(config_updates)
-    if capture:
-        args["--capture"] = capture
     try:
-        if threading.current_thread() is threading.main_thread():  # run.py installs its own once training starts
-            signal.signal(signal.SIGTERM, _stopped_early)
+        signal.signal(signal.SIGTERM, _stopped_early)  # the trainer installs its own once training starts
         run = ex.run(args.get("COMMAND") or ex.default_command, config_updates, named_configs, info={},
                      meta_info={}, options=args)
     except RunError as e:
-        print(f"decomarl: error: {label}{e}{final_write_error(ex.observers)}", file=sys.stderr)
+        print(f"decomarl: error: {e}{final_write_error(ex.observers)}", file=sys.stderr)
         return 1
     except RunInterrupted as e:
-        print(f"decomarl: interrupted: {label}{e}", file=sys.stderr)
+        print(f"decomarl: interrupted: {e}", file=sys.stderr)
         return 128 + e.signum
     except KeyboardInterrupt:
-        print(f"decomarl: interrupted (second SIGINT): {label}no checkpoint saved", file=sys.stderr)
+        print(f"decomarl: interrupted (second SIGINT): no checkpoint saved", file=sys.stderr)
         return 130
     except SacredError as e:
         print(format_sacred_error(e, short_usage), file=sys.stderr)
@@ -211,8 +198,8 @@ def _stopped_early(signum: int, frame: object) -> None:  # noqa: ARG001 - signal
 
 
 def resume_dirs(value: Any) -> list[str]:
-    """``resume=<run dir>`` -> [it]; ``resume=[<dir>,<dir>,...]`` (the runs of one ``seeds=`` process,
-    to go on together) -> those dirs."""
+    """``resume=<run dir>`` -> [it]; ``resume=[<dir>,<dir>,...]`` (e.g. the runs of a ``seeds=``
+    list, each to go on as its own run) -> those dirs."""
     text = str(value).strip()
     dirs = [d.strip().strip("'\"") for d in text[1:-1].split(",")] if text.startswith("[") and text.endswith("]") \
         else [text]
@@ -223,69 +210,11 @@ def resume_dirs(value: Any) -> list[str]:
     return dirs
 
 
-def resumed_group(members: list[dict[str, Any]]) -> dict[str, Any]:
-    """The resumed configs of several runs -> one ``seeds`` config that trains them together
-    (``resume`` a list of their dirs, in the order of ``seeds``); they must differ only in seed."""
-    first, seeds = flatten(members[0]), [int(m["seed"]) for m in members]
-    if len(set(seeds)) != len(seeds):
-        raise ConfigError(f"resume: two of these runs have seed {next(s for s in seeds if seeds.count(s) > 1)}; "
-                          f"runs of one process have distinct seeds")
-    for member in members[1:]:
-        other = flatten(member)
-        for key in sorted(set(first) | set(other)):
-            if key not in ("seed", "resume") and first.get(key) != other.get(key):
-                raise ConfigError(f"resume={member['resume']}: its {key} {other.get(key)!r} differs from "
-                                  f"{first.get(key)!r} of {members[0]['resume']}; resume runs that differ "
-                                  f"only in seed together, others apart")
-    return {**members[0], "seeds": seeds, "resume": [m["resume"] for m in members]}
-
-
-def run_seeds(alg: str, env: str, layers: dict[str, Any], cfg: dict[str, Any], argv: list[str]) -> int:
-    """``seeds: [s1, s2, ...]``: one Sacred run per seed (config ``seed: s``, ``seeds: null``, no
-    progress bar), started in seed order, each in a thread, trained together by ``SeedHub``;
-    ``resume`` a list (``resumed_group``): seed i's run goes on in place in dir i.
-    Exit code: 0 when every run completed, else the first other code in seed order."""
-    seeds = [int(s) for s in cfg["seeds"]]
-    resumed = dict(zip(seeds, cfg["resume"])) if isinstance(cfg.get("resume"), list) else {}
-    hub, threads, codes = SeedHub(seeds), [], {}
-    own = {s: {"seeds": None, "use_tqdm": False, "seed": s, **({"resume": resumed[s]} if resumed else {})}
-           for s in seeds}
-    try:
-        root = None if resumed else run_root(cfg, stem(env), stem(alg))
-        observers = {s: build_observers({**cfg, **own[s]}, os.path.dirname(os.path.abspath(resumed[s])), resumed[s])
-                     if resumed else build_observers({**cfg, **own[s]}, root) for s in seeds}
-    except (ConfigError, ValueError) as e:
-        print(f"decomarl: error: {e}", file=sys.stderr)
-        return 2
-    previous = signal.signal(signal.SIGTERM, _stopped_early)  # until training starts (Replicas' own handler)
-    try:
-        for s in seeds:
-            config = {**cfg, **own[s]} if resumed else with_new_keys(layers, {**cfg, **own[s]})
-            ex = make_experiment(alg, env, config, body=hub.join,
-                                 console=lambda run_dir, s=s: replica_logger(
-                                     f"[seed {s}]", os.path.join(run_dir, "cout.txt") if run_dir else None))
-            ex.observers.extend(observers[s])
-            updates = lambda u, s=s: {**command_line_values(alg, env, u), **own[s]}  # noqa: E731
-            t = threading.Thread(target=lambda ex=ex, s=s, updates=updates: codes.__setitem__(
-                s, run_sacred(ex, argv, normalise=updates, capture="no", label=f"[seed {s}] ")), name=f"seed {s}")
-            t.start()
-            threads.append(t)
-            hub.wait_for(s, t)  # run ids follow the seed order
-        hub.serve(Training)
-    except (KeyboardInterrupt, RunInterrupted) as e:  # every run ends with it; their threads print it
-        hub.abort(e)
-    finally:
-        for t in threads:
-            t.join()
-        signal.signal(signal.SIGTERM, previous)
-    return next((codes[s] for s in seeds if codes.get(s, 1) != 0), 0)
-
-
 def main(argv: list[str]) -> int:
     try:
         alg, env, layers, rest, cfg = prepare(argv[1:])
         resume = cfg.get("resume") or None
-        if not cfg.get("seeds"):
+        if not (cfg.get("seeds") or isinstance(resume, list)):
             root = os.path.dirname(os.path.abspath(resume)) if resume else run_root(cfg, stem(env), stem(alg))
             observers = build_observers(cfg, root, resume_dir=resume)
     except (ConfigError, RegistryError, ValueError, FileNotFoundError) as e:
@@ -294,11 +223,15 @@ def main(argv: list[str]) -> int:
     except NothingToResume as e:
         print(f"decomarl: {e}", file=sys.stderr)
         return 0
-    if cfg.get("seeds"):
-        return run_seeds(alg, env, layers, cfg, [argv[0], *rest])
+    if cfg.get("seeds") or isinstance(cfg.get("resume"), list):  # each seed (or run dir) an ordinary run
+        flags = argv[1:argv.index("with")] if "with" in argv else argv[1:]
+        return SeedRunner(flags, seed_runs(argv, cfg), int(cfg["seeds_parallel"])).run()
     ex = make_experiment(alg, env, cfg if cfg.get("resume") else with_new_keys(layers, cfg))
     ex.observers.extend(observers)
-    return run_sacred(ex, [argv[0], *rest], normalise=lambda u: command_line_values(alg, env, u))
+    code = run_sacred(ex, [argv[0], *rest], normalise=lambda u: command_line_values(alg, env, u))
+    for s in (signal.SIGTERM, signal.SIGINT):  # the run's record is final: a late signal cannot change its exit code
+        signal.signal(s, signal.SIG_IGN)
+    return code
 
 
 if __name__ == "__main__":

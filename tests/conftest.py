@@ -2,7 +2,7 @@
 
 * ``make_cfg(alg, env, **overrides)`` -> a validated ``FrozenConfig`` (dotted keys allowed).
 * ``run_main(args, tmp_path)``      -> ``python src/main.py ...`` in a subprocess (cwd = tmp_path).
-* ``train_in_process(cfg)``         -> ``run_experiment`` without Sacred; returns (result, logger).
+* ``train_in_process(cfg)``         -> ``train_run`` without Sacred; returns (result, logger).
 * ``sacred_run_dirs(results)``      -> the run directories Sacred wrote under a results root.
 """
 from __future__ import annotations
@@ -32,8 +32,8 @@ def make_cfg(alg: str = "qmix", env: str = "pistonball", overrides: Mapping[str,
     Losses run eagerly (``compile: false``) unless the overrides set ``compile``: tests swap
     modules and hook tensors, and most build many short-lived learners (compiling is tested on
     its own in test_compiled_losses.py)."""
-    from decomarl.config_loader import build_config
-    from decomarl.config_view import FrozenConfig
+    from decomarl.config.loader import build_config
+    from decomarl.config.view import FrozenConfig
     _components()
     ov = {"seed": 0, **dict(overrides or {}), **kw}
     cfg = build_config(alg, env, ov)
@@ -43,20 +43,20 @@ def make_cfg(alg: str = "qmix", env: str = "pistonball", overrides: Mapping[str,
 
 
 class RecordingLogger:
-    """A ``decomarl.utils.logging.Logger`` without Sacred/TensorBoard, console at WARNING."""
+    """A ``decomarl.records.logging.Logger`` without Sacred/TensorBoard, console at WARNING."""
 
     def __new__(cls):
-        from decomarl.utils.logging import Logger, console_logger
+        from decomarl.records.logging import Logger, console_logger
         console = console_logger("decomarl.tests")
         console.setLevel(logging.WARNING)
         return Logger(console, None, None)
 
 
 def train_in_process(cfg) -> tuple[dict, Any]:
-    """``run_experiment(cfg)`` in this process; returns its result dict and the logger (``.recent``)."""
-    from decomarl.run import run_experiment
+    """``train_run(cfg)`` in this process; returns its result dict and the logger (``.recent``)."""
+    from decomarl.training.trainer import train_run
     logger = RecordingLogger()
-    result = run_experiment(cfg, logger, None)
+    result = train_run(cfg, logger, None)
     return result, logger
 
 

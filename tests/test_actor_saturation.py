@@ -66,7 +66,7 @@ def test_preact_penalty_alone_pulls_z_towards_zero():
 
 
 def test_negative_preact_reg_is_a_config_error():
-    from decomarl.config_loader import ConfigError, build_config
+    from decomarl.config.loader import ConfigError, build_config
     with pytest.raises(ConfigError, match=r"^actor_preact_reg: must be in \[0, inf\)"):
         build_config("jad3", "pistonball_continuous", {"actor_preact_reg": -1.0})
 

@@ -10,7 +10,7 @@ import os
 import pytest
 import torch
 
-from decomarl.utils.checkpoint import find_checkpoint
+from decomarl.training.checkpoint import find_checkpoint
 
 from conftest import read_metrics, read_run, sacred_run_dirs, start_main
 

@@ -11,7 +11,7 @@ import pytest
 from conftest import QUIET, train_in_process
 
 from decomarl import config_loader as loader
-from decomarl.config_view import FrozenConfig
+from decomarl.config.view import FrozenConfig
 from decomarl.errors import ConfigError
 
 ALGS, ENVS, RUNNERS = loader.available("algs"), loader.available("envs"), ("episode", "parallel")
@@ -39,7 +39,7 @@ def cell_config(alg: str, env: str, runner: str, results: str) -> dict[str, Any]
 def run_cell(alg: str, env: str, runner: str, results: str) -> tuple[str, str]:
     """("trains", the loss keys logged) or ("refuses", the one-line message)."""
     from decomarl.registry import load_components
-    from decomarl.validate import validate
+    from decomarl.config.validate import validate
     load_components()
     try:
         cfg = cell_config(alg, env, runner, results)
@@ -89,7 +89,7 @@ def test_misfits_are_refused_before_anything_is_built(alg, env, runner, needle, 
 ])
 def test_declared_needs_are_checked(alg, env, overrides, needle):
     """The fit comes from the components' declarations (``contracts``), not from their names."""
-    from decomarl.validate import check_components_fit
+    from decomarl.config.validate import check_components_fit
     cfg = loader.build_config(alg, env, overrides)
     from decomarl.registry import load_components
     load_components()

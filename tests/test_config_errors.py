@@ -10,8 +10,8 @@ import os
 
 import pytest
 
-from decomarl.config_loader import ConfigError, available, build_config
-from decomarl.config_view import FrozenConfig
+from decomarl.config.loader import ConfigError, available, build_config
+from decomarl.config.view import FrozenConfig
 
 from conftest import make_cfg, start_main
 
@@ -206,7 +206,7 @@ def test_available_lists_yaml_files():
 
 # ------------------------------------------------------------------------------ validate level
 def _validate(alg, **overrides):
-    from decomarl.validate import validate
+    from decomarl.config.validate import validate
     cfg = make_cfg(alg, overrides=overrides)
     validate(cfg.to_dict(), alg_name=alg)
 
@@ -287,13 +287,13 @@ def config_copy(tmp_path, monkeypatch):
 
 
 def test_tuned_layer_goes_after_the_alg_and_before_overrides(config_copy):
-    from decomarl.config_loader import layer_paths
+    from decomarl.config.loader import layer_paths
 
     (config_copy / "algs" / "qmix").mkdir(exist_ok=True)
     (config_copy / "algs" / "qmix" / "pistonball.yaml").write_text("grad_norm_clip: 7.0\nmixer_args:\n  mixing_embed_dim: 8\n")
     cfg = build_config("qmix", "pistonball", {})
     assert cfg["grad_norm_clip"] == 7.0                       # over algs/qmix.yaml's 50
-    from decomarl.config_loader import read_yaml
+    from decomarl.config.loader import read_yaml
 
     alg_mixer = read_yaml(str(config_copy / "algs" / "qmix.yaml"))["mixer_args"]
     assert cfg["mixer_args"] == {**alg_mixer, "mixing_embed_dim": 8}  # siblings keep the alg's values
@@ -314,7 +314,7 @@ def test_tuned_layer_with_bad_key_names_file_and_key(config_copy, text, needle):
 
 
 def shipped_tuned_layers() -> list[tuple[str, str]]:
-    from decomarl.config_loader import CONFIG_DIR
+    from decomarl.config.loader import CONFIG_DIR
 
     algs = os.path.join(CONFIG_DIR, "algs")
     return [(a, f[:-5]) for a in sorted(os.listdir(algs)) if os.path.isdir(os.path.join(algs, a))
@@ -324,7 +324,7 @@ def shipped_tuned_layers() -> list[tuple[str, str]]:
 @pytest.mark.parametrize("alg, env", shipped_tuned_layers())
 def test_shipped_tuned_layers_are_valid(alg, env):
     from decomarl.registry import load_components
-    from decomarl.validate import validate
+    from decomarl.config.validate import validate
 
     load_components()
     assert alg in available("algs") and env in available("envs")
@@ -358,7 +358,7 @@ def test_shipped_swimmer_tuning_reaches_the_config():
 ])
 def test_bad_test_env_args_are_one_line_errors(test_env_args, needle):
     from decomarl.registry import load_components
-    from decomarl.validate import ConfigError, validate
+    from decomarl.config.validate import ConfigError, validate
     load_components([])
     cfg = build_config("qmix", "pistonball", {"env_args.n_pistons": 3, "test_env_args": test_env_args})
     with pytest.raises(ConfigError) as e:

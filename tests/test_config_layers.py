@@ -10,7 +10,7 @@ from typing import Any, Iterator
 import pytest
 
 from decomarl import config_loader as loader
-from decomarl.config_loader import ConfigError, available, build_config, layer_paths, merge, read_yaml
+from decomarl.config.loader import ConfigError, available, build_config, layer_paths, merge, read_yaml
 
 
 def _leaves(d: dict[str, Any], prefix: tuple[str, ...] = ()) -> Iterator[tuple[str, ...]]:

@@ -6,9 +6,9 @@ import os
 
 import pytest
 
-from decomarl.config_loader import ConfigError, available, build_config
-from decomarl.config_schema import KeySpec, Range, Schema, SchemaError, parse_spec, read_specs
-from decomarl.config_tables import main
+from decomarl.config.loader import ConfigError, available, build_config
+from decomarl.config.schema import KeySpec, Range, Schema, SchemaError, parse_spec, read_specs
+from decomarl.config.tables import main
 
 
 @pytest.mark.parametrize("comment, describe", [
@@ -65,7 +65,7 @@ def test_values_against_specs(spec, good, bad):
 
 
 def test_every_shipped_config_builds_and_every_key_has_a_spec():
-    from decomarl.config_loader import declaring_layers, schema
+    from decomarl.config.loader import declaring_layers, schema
     for alg in available("algs"):
         for env in available("envs"):
             cfg = build_config(alg, env, {})
@@ -109,7 +109,7 @@ def test_a_user_alg_yaml_may_declare_a_new_key_with_a_spec(tmp_path):
 
 
 def test_tuned_layer_value_out_of_range_names_its_file(tmp_path, monkeypatch):
-    import decomarl.config_loader as loader
+    import decomarl.config.loader as loader
     import shutil
     config = tmp_path / "config"
     shutil.copytree(loader.CONFIG_DIR, config)
@@ -132,7 +132,7 @@ def test_keyspec_describe_round_trips():
 def test_command_line_lists_and_bools_get_their_types():
     """``with observers=[file,sql]`` reaches the config as the string "[file,sql]" (Sacred's parser
     keeps what is not a Python literal): a ``strs`` key gets the list, other keys keep the string."""
-    from decomarl.config_loader import command_line_values, build_config
+    from decomarl.config.loader import command_line_values, build_config
     cfg = build_config("qmix", "pistonball", {"observers": "[file, sql]", "sql_url": "sqlite:///x.db"})
     assert cfg["observers"] == ["file", "sql"]
     assert command_line_values("qmix", "pistonball", {"plugins": "['a.b']", "sql_url": "[x]"}) == \

@@ -37,7 +37,7 @@ import time
 import numpy as np
 import pytest
 
-from decomarl.random_policy import random_policy_tests
+from decomarl.studies.random_policy import random_policy_tests
 
 from conftest import QUIET, make_cfg, train_in_process
 

@@ -12,7 +12,7 @@ import torch
 from decomarl.components.episode_buffer import EpisodeBatch
 from decomarl.envs.base import EnvInfo
 from decomarl.learners import q_learner as q_learner_module
-from decomarl.utils.logging import mean_stats
+from decomarl.records.logging import mean_stats
 from decomarl.utils.running_stats import RunningMeanStd
 
 from conftest import make_cfg, run_main
@@ -255,8 +255,8 @@ def test_parallel_runner_test_mode_is_greedy_and_counts_nothing():
 
 def test_single_agent_view_groups_are_checked_against_one_agent():
     """TD3 sees one agent: per-agent groups of the multi-agent env do not apply to it."""
-    from decomarl.config_loader import ConfigError, build_config
-    from decomarl.validate import validate
+    from decomarl.config.loader import ConfigError, build_config
+    from decomarl.config.validate import validate
 
     validate(build_config("td3", "pistonball_continuous", {"env_args.n_pistons": 4, "actor_groups": [[0]]}), "td3")
     with pytest.raises(ConfigError, match=r"^actor_groups: "):

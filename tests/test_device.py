@@ -40,9 +40,9 @@ CASES = {  # name -> (alg, env, overrides): every learner, both runners, both bu
 
 
 def _experiment(name: str):
-    from decomarl.run import Experiment
+    from decomarl.training.trainer import Trainer
     alg, env, overrides = CASES[name]
-    return Experiment(make_cfg(alg, env, {**SMALL, **overrides}), RecordingLogger(), None)
+    return Trainer(make_cfg(alg, env, {**SMALL, **overrides}), RecordingLogger(), None)
 
 
 def _weights(exp) -> dict[str, torch.Tensor]:
@@ -103,8 +103,8 @@ def test_an_update_on_the_gpu_matches_the_cpu(name):
     """The same seed on both devices: the same initial weights and one update from the same batch
     agree to float tolerance (GPU kernels round differently)."""
     alg, env, overrides = CASES[name]
-    from decomarl.run import Experiment
-    exps = {d: Experiment(make_cfg(alg, env, {**SMALL, **overrides, "device": d}), RecordingLogger(), None)
+    from decomarl.training.trainer import Trainer
+    exps = {d: Trainer(make_cfg(alg, env, {**SMALL, **overrides, "device": d}), RecordingLogger(), None)
             for d in ("cpu", "cuda")}
     for d, exp in exps.items():
         data, _ = exp.runner.run(test_mode=False)

@@ -15,7 +15,7 @@ import time
 import pytest
 import torch
 
-from decomarl.utils.checkpoint import FILE, checkpoint_steps
+from decomarl.training.checkpoint import FILE, checkpoint_steps
 
 from conftest import read_run, sacred_run_dirs, start_main
 

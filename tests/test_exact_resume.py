@@ -142,8 +142,8 @@ def test_checkpoint_holds_buffer_and_generators(killed_and_resumed):
 def test_resume_refuses_a_changed_setting_and_names_new_keys(tmp_path):
     """A resumed run keeps its config: a key the command line changes (other than where and how
     it is recorded) is a one-line error naming it; keys its config.json lacks are listed."""
-    from decomarl.config_loader import ConfigError, build_config
-    from decomarl.resume_config import resumed_config
+    from decomarl.config.loader import ConfigError, build_config
+    from decomarl.config.resume import resumed_config
     saved = build_config("qmix", "pistonball", {"env_args.n_pistons": 4, "seed": 5})
     del saved["target_unroll_from"]  # as a run from before that key existed
     saved["device"] = "cuda"  # trained on a GPU
@@ -166,9 +166,9 @@ def test_resume_refuses_a_changed_setting_and_names_new_keys(tmp_path):
 def test_a_new_t_max_on_resume_keeps_the_sigma_decay_of_the_run(anneal, tmp_path):
     """``sigma_anneal_time: 0`` decays σ over t_max: a run resumed with another t_max (longer or
     shorter) goes on decaying over its own, so its σ at every step is the uninterrupted run's."""
-    from decomarl.config_loader import build_config
-    from decomarl.config_view import FrozenConfig
-    from decomarl.resume_config import resumed_config
+    from decomarl.config.loader import build_config
+    from decomarl.config.view import FrozenConfig
+    from decomarl.config.resume import resumed_config
     from decomarl.utils.schedules import sigma_schedule
     saved = build_config("jad3", "pistonball_continuous", {"seed": 3, "t_max": 100000, "sigma_anneal_time": anneal})
     run = tmp_path / "run"

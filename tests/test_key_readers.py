@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import pytest
 
-from decomarl.config_loader import ConfigError
-from decomarl.key_readers import READERS
+from decomarl.config.loader import ConfigError
+from decomarl.config.key_readers import READERS
 from decomarl.main import prepare
 
 QMIX = ["--config=qmix", "--env-config=pistonball", "with", "env_args.n_pistons=3"]

@@ -8,7 +8,7 @@ from conftest import make_cfg, train_in_process
 
 @pytest.mark.parametrize("alg, env", [("qmix", "pistonball"), ("jad3", "pistonball_continuous")])
 def test_no_update_before_learning_starts(alg, env, monkeypatch):
-    import decomarl.run as run_module
+    import decomarl.training.trainer as run_module
 
     seen = []
     real = run_module.learners.get

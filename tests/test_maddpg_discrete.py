@@ -13,7 +13,7 @@ from decomarl.components.episode_buffer import EpisodeBatch
 from decomarl.components.gumbel import gumbel_softmax, gumbel_softmax_st, sample_gumbel
 from decomarl.envs.base import EnvInfo
 from decomarl.learners.targets import masked_mse, td_lambda_target, td_target
-from decomarl.utils.checkpoint import generators
+from decomarl.training.checkpoint import generators
 
 from conftest import assert_completed, fixed_policy_return, make_cfg, run_main, sacred_run_dirs, train_in_process
 
@@ -234,7 +234,7 @@ def test_gumbel_exploration_samples_the_softmax_and_tests_are_greedy():
 
 
 def test_unknown_exploration_mode_is_a_config_error():
-    from decomarl.config_loader import ConfigError
+    from decomarl.config.loader import ConfigError
     with pytest.raises(ConfigError, match="exploration"):
         make_cfg("maddpg_discrete", exploration="boltzmann")
 

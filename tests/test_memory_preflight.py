@@ -8,12 +8,12 @@ import os
 import pytest
 import torch
 
-from decomarl.config_loader import ConfigError, available
-from decomarl.memory_preflight import (available_memory, buffer_unit, check_memory, entry_bytes, network_bytes,
+from decomarl.config.loader import ConfigError, available
+from decomarl.training.memory_preflight import (available_memory, buffer_unit, check_memory, entry_bytes, network_bytes,
                                        tensor_bytes, _meta_learner)
 from decomarl.registry import buffers, controllers, envs, learners
 from decomarl.utils.memory import machine_memory
-from decomarl.validate import _env_info
+from decomarl.config.validate import _env_info
 
 from conftest import make_cfg
 
@@ -58,7 +58,7 @@ def test_a_run_that_cannot_fit_is_refused_before_anything_is_allocated(update, n
 
 
 def test_check_memory_names_both_sizes(monkeypatch):
-    import decomarl.memory_preflight as pf
+    import decomarl.training.memory_preflight as pf
     cfg = make_cfg("qmix", "pistonball", {"env_args.n_pistons": 3, "buffer_size": 5000})
     info = _env_info(cfg)
     per = entry_bytes("episode", info, None)

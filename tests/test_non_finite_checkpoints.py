@@ -1,5 +1,5 @@
 """A checkpoint whose weights hold NaN (written by hand: the training loop never saves one) is
-refused in one line by ``evaluate=True``, ``transfer_from`` and ``decomarl.render``: never scored."""
+refused in one line by ``evaluate=True``, ``transfer_from`` and ``decomarl.studies.render``: never scored."""
 from __future__ import annotations
 
 import os
@@ -8,7 +8,7 @@ import shutil
 import pytest
 import torch
 
-from decomarl.utils.checkpoint import FILE
+from decomarl.training.checkpoint import FILE
 
 from conftest import run_main, sacred_run_dirs
 
@@ -45,11 +45,11 @@ def test_main_refuses_a_nan_checkpoint(how, nan_run, tmp_path, capsys, monkeypat
 
 
 def test_render_refuses_a_nan_checkpoint(nan_run, tmp_path, capsys):
-    from decomarl.render import main
+    from decomarl.studies.render import main
     run, path = nan_run
     out = tmp_path / "x.gif"
     rc = main([run, "--out", str(out)])
     lines = capsys.readouterr().err.strip().splitlines()
-    assert rc == 2 and lines[-1].startswith("decomarl.render: error: ") and path in lines[-1] \
+    assert rc == 2 and lines[-1].startswith("decomarl render: error: ") and path in lines[-1] \
         and "NaN or inf" in lines[-1], lines
     assert not out.exists()

@@ -26,7 +26,7 @@ import sqlalchemy as sa
 
 import pg_server
 from conftest import read_metrics, sacred_run_dirs, start_main
-from decomarl.utils.sql_records import with_installed_driver
+from decomarl.records.sql_records import with_installed_driver
 
 RUN = ["--config=qmix", "--env-config=pistonball", "with", "env_args.n_pistons=3", "t_max=200",
        "test_nepisode=1", "use_tqdm=False", "use_tensorboard=False"]
@@ -209,9 +209,9 @@ def test_long_host_and_source_paths_fit_postgresql_columns(pg_url, tmp_path):
     if not pg_url:
         pytest.skip(pg_server.missing_reason())
     url = new_database(pg_url, "widths")
-    from decomarl.utils.run_record import RunRecord
-    from decomarl.utils.sacred_files import DurableFileStorageObserver
-    from decomarl.utils.sql_records import RunSqlObserver, connect
+    from decomarl.records.run_record import RunRecord
+    from decomarl.records.sacred_files import DurableFileStorageObserver
+    from decomarl.records.sql_records import RunSqlObserver, connect
     from sacred.dependencies import get_digest
     source_dir = tmp_path / ("a_long_folder_name_" * 4)
     source_dir.mkdir()
@@ -332,7 +332,7 @@ def test_missing_database_package_names_the_extra(tmp_path, monkeypatch, capsys)
     """Without pymongo installed, ``mongo`` asks for the ``mongo`` extra."""
     from decomarl.main import main
     monkeypatch.setitem(sys.modules, "pymongo", None)  # import pymongo fails as if not installed
-    monkeypatch.delitem(sys.modules, "decomarl.utils.mongo_records", raising=False)
+    monkeypatch.delitem(sys.modules, "decomarl.records.mongo_records", raising=False)
     monkeypatch.chdir(tmp_path)
     rc = main(["main.py", *RUN, f"local_results_path={tmp_path / 'res'}", "observers=[file,mongo]",
                "mongo_url=mongodb://127.0.0.1/db"])

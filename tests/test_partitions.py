@@ -128,7 +128,7 @@ def test_obs_slices_auto_are_own_joints_then_the_root(env_id, root, skip, clip):
 
 
 def test_relation_of_two_partitions():
-    from decomarl.partition_table import relation
+    from decomarl.studies.partition_table import relation
     auto = [[2, 3], [4, 5], [6, 7], [0, 1]]
     assert relation([[3, 2], [5, 4], [7, 6], [1, 0]], auto) == "same"
     assert relation([[2, 3, 4, 5], [6, 7, 0, 1]], auto) == "coarser"
@@ -137,10 +137,10 @@ def test_relation_of_two_partitions():
 
 
 def test_docs_partition_table_is_current():
-    """docs/partitions.md is what ``python -m decomarl.partition_table`` writes now."""
+    """docs/partitions.md is what ``python -m decomarl partition_table`` writes now."""
     import os
 
     from conftest import ROOT
-    from decomarl.partition_table import ROBOTS, build
+    from decomarl.studies.partition_table import ROBOTS, build
     with open(os.path.join(ROOT, "docs", "partitions.md")) as f:
-        assert f.read() == build(ROBOTS), "regenerate: python -m decomarl.partition_table --out docs/partitions.md"
+        assert f.read() == build(ROBOTS), "regenerate: python -m decomarl partition_table --out docs/partitions.md"

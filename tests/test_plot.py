@@ -1,5 +1,5 @@
-"""decomarl.plot on hand-written Sacred run dirs (the lines drawn are the runs' numbers) and the
-IQM / stratified bootstrap of decomarl.utils.aggregate on hand-made scores."""
+"""decomarl.studies.plot on hand-written Sacred run dirs (the lines drawn are the runs' numbers) and the
+IQM / stratified bootstrap of decomarl.studies.aggregate on hand-made scores."""
 from __future__ import annotations
 
 import json
@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from decomarl import plot
-from decomarl.utils.aggregate import iqm, stratified_bootstrap_ci
+from decomarl.studies.aggregate import iqm, stratified_bootstrap_ci
 
 STEPS = [0, 1000, 2000, 3000]
 
@@ -229,7 +229,7 @@ def test_bad_input_gives_one_line_and_exit_code_2(tmp_path, capsys, args, words)
         argv += ["--out", str(tmp_path / "fig.png")]
     assert plot.main(argv) == 2
     lines = [line for line in capsys.readouterr().err.splitlines() if "error" in line]
-    assert len(lines) == 1 and lines[0].startswith("decomarl.plot: error: ")
+    assert len(lines) == 1 and lines[0].startswith("decomarl plot: error: ")
     for w in words:
         assert w.format(**fill) in lines[0]
     assert not (tmp_path / "fig.png").exists()
@@ -237,7 +237,7 @@ def test_bad_input_gives_one_line_and_exit_code_2(tmp_path, capsys, args, words)
 
 def test_command_line_module(tmp_path):
     _run(tmp_path, "pistonball", "qmix", 1, [1.0, 2.0, 3.0, 4.0])
-    cmd = [sys.executable, "-m", "decomarl.plot", str(tmp_path), "--out", str(tmp_path / "fig.png")]
+    cmd = [sys.executable, "-m", "decomarl.studies.plot", str(tmp_path), "--out", str(tmp_path / "fig.png")]
     ok = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
     assert ok.returncode == 0, ok.stderr
     assert (tmp_path / "fig.png").stat().st_size > 0 and (tmp_path / "fig.pdf").stat().st_size > 0

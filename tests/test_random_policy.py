@@ -8,7 +8,7 @@ import sys
 import torch
 
 from decomarl.envs.base import EnvInfo
-from decomarl.random_policy import UniformRandomController
+from decomarl.studies.random_policy import UniformRandomController
 
 from conftest import ROOT
 
@@ -37,7 +37,7 @@ def test_continuous_actions_fill_the_box():
 
 
 def _cli(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "decomarl.random_policy", *args], cwd=ROOT,
+    return subprocess.run([sys.executable, "-m", "decomarl.studies.random_policy", *args], cwd=ROOT,
                           capture_output=True, text=True, timeout=300)
 
 

@@ -25,7 +25,7 @@ def _config(run_dir: str) -> dict:
 def test_two_seeds_on_two_nodes(ray_cluster, tmp_path):
     res = tmp_path / "res"
     proc = subprocess.run(
-        [sys.executable, "-m", "decomarl.sweep", "--config=qmix", "--env-config=pistonball", "--seeds", "1", "2",
+        [sys.executable, "-m", "decomarl.studies.sweep", "--config=qmix", "--env-config=pistonball", "--seeds", "1", "2",
          "--backend", "ray", "--address", ray_cluster.address, "--num-cpus-per-run", "1",
          "with", "env_args.n_pistons=3", "batch_size=2", "test_nepisode=2", "t_max=300", "test_interval=300",
          "log_interval=300", "use_tensorboard=False", f"local_results_path={res}"],

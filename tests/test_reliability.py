@@ -13,7 +13,7 @@ import time
 import pytest
 import torch
 
-from decomarl.utils.checkpoint import FILE, load_checkpoint, non_finite_tensors, remove_stale_tmp, save_checkpoint
+from decomarl.training.checkpoint import FILE, load_checkpoint, non_finite_tensors, remove_stale_tmp, save_checkpoint
 
 from conftest import make_cfg, read_run, run_main, sacred_run_dirs, start_main
 
@@ -64,17 +64,17 @@ class _DivergingLearner:
 
 def test_nan_keeps_the_last_finite_checkpoint(tmp_path, monkeypatch):
     """Checkpoints before the divergence stay; none is written after it, and every saved tensor is finite."""
-    import decomarl.run as run_module
+    import decomarl.training.trainer as run_module
 
     cfg = make_cfg("qmix", "pistonball", {"env_args.n_pistons": 3, "batch_size": 2, "test_nepisode": 2,
                                           "t_max": 3000, "save_model_interval": 100, "use_tqdm": False})
     real = run_module.learners.get(cfg.learner)
     monkeypatch.setattr(run_module.learners, "get", lambda name: (lambda *a: _DivergingLearner(real(*a), at=60)))
     from decomarl.errors import NonFiniteError
-    from decomarl.run import Experiment
+    from decomarl.training.trainer import Trainer
     from conftest import RecordingLogger
 
-    exp = Experiment(cfg, RecordingLogger(), str(tmp_path))
+    exp = Trainer(cfg, RecordingLogger(), str(tmp_path))
     with pytest.raises(NonFiniteError, match=r"^non-finite loss \(nan\) at t_env \d+, update 60; .*last checkpoint"):
         exp.train()
     exp.close()

@@ -1,4 +1,4 @@
-"""``python -m decomarl.render``: GIFs of a real run's checkpoint, their frame counts, the headless
+"""``python -m decomarl render``: GIFs of a real run's checkpoint, their frame counts, the headless
 back ends, and one-line errors (bad run dirs, no off-screen GL)."""
 from __future__ import annotations
 
@@ -36,7 +36,7 @@ def _final_test(run_dir: str) -> tuple[float, float]:
 
 
 def _render_cli(args: list[str], env: dict | None = None) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "decomarl.render", *args], capture_output=True, text=True,
+    return subprocess.run([sys.executable, "-m", "decomarl.studies.render", *args], capture_output=True, text=True,
                           timeout=300, cwd=ROOT, env=env)
 
 
@@ -63,7 +63,7 @@ def pistonball_run(tmp_path_factory) -> str:
 
 
 def test_pistonball_gif_holds_the_runs_test_episodes_frame_by_frame(pistonball_run, tmp_path):
-    from decomarl.render import render_run
+    from decomarl.studies.render import render_run
 
     out = str(tmp_path / "policy.gif")
     r = render_run(pistonball_run, out, episodes=EPISODES, fps=10)
@@ -83,7 +83,7 @@ def test_pistonball_gif_holds_the_runs_test_episodes_frame_by_frame(pistonball_r
 
 
 def test_every_and_step_pick_frames_and_checkpoint(pistonball_run, tmp_path, capsys):
-    from decomarl.render import frames_per_episode, main
+    from decomarl.studies.render import frames_per_episode, main
 
     steps = sorted(int(d) for d in os.listdir(os.path.join(pistonball_run, "models")))
     assert len(steps) >= 2
@@ -100,7 +100,7 @@ def test_every_and_step_pick_frames_and_checkpoint(pistonball_run, tmp_path, cap
 
 def test_frames_are_the_envs_own_with_a_label_in_the_corner(pistonball_run, tmp_path, capsys):
     from decomarl.envs.pistonball import PistonballEnv
-    from decomarl.render import label_mask, main
+    from decomarl.studies.render import label_mask, main
 
     plain, labelled = str(tmp_path / "plain.gif"), str(tmp_path / "labelled.gif")
     assert main([pistonball_run, "--episodes", "1", "--no-label", "--out", plain]) == 0
@@ -133,7 +133,7 @@ def test_swimmer_gif_through_offscreen_gl(swimmer_run, tmp_path):
     """MuJoCo frames through EGL (OSMesa where EGL fails), chosen in a child process on the first frame
     (MuJoCo's software rendering takes ~0.3 s a 480 x 480 frame on a busy CPU: one short episode)."""
     from decomarl.envs.headless import RenderUnavailable
-    from decomarl.render import render_run
+    from decomarl.studies.render import render_run
 
     out = str(tmp_path / "swimmer.gif")
     try:
@@ -160,17 +160,17 @@ def test_no_offscreen_gl_is_one_line_naming_what_to_install(swimmer_run, tmp_pat
     assert proc.returncode == 1
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1, proc.stderr
-    assert lines[0].startswith("decomarl.render: error: MuJoCo cannot render off-screen: neither EGL nor OSMesa")
+    assert lines[0].startswith("decomarl render: error: MuJoCo cannot render off-screen: neither EGL nor OSMesa")
     assert "libosmesa6" in lines[0] and "MUJOCO_GL" in lines[0]
     assert not os.path.exists(out) and not os.path.exists(out + ".part")
 
 
 def test_bad_run_dirs_are_one_line_errors(pistonball_run, tmp_path, capsys):
-    from decomarl.render import main
+    from decomarl.studies.render import main
 
     proc = _render_cli([str(tmp_path / "missing"), "--out", str(tmp_path / "x.gif")])
     assert proc.returncode == 2
-    assert proc.stderr.strip().splitlines() == [f"decomarl.render: error: {tmp_path / 'missing'}: no such run directory"]
+    assert proc.stderr.strip().splitlines() == [f"decomarl render: error: {tmp_path / 'missing'}: no such run directory"]
 
     not_a_run = tmp_path / "empty"
     not_a_run.mkdir()
@@ -192,14 +192,14 @@ def test_bad_run_dirs_are_one_line_errors(pistonball_run, tmp_path, capsys):
     for run_dir, message in cases.items():
         assert main([str(run_dir), "--out", str(tmp_path / "x.gif")]) == 2
         err = capsys.readouterr().err.strip().splitlines()
-        assert len(err) == 1 and err[0].startswith(f"decomarl.render: error: {run_dir}") and message in err[0], err
+        assert len(err) == 1 and err[0].startswith(f"decomarl render: error: {run_dir}") and message in err[0], err
     assert main([pistonball_run, "--out", str(tmp_path / "x.png")]) == 2
     assert "expected a .gif" in capsys.readouterr().err
     assert not os.path.exists(tmp_path / "x.gif")
 
 
 def test_config_comes_from_the_run_with_keys_it_predates_at_todays_defaults(pistonball_run, tmp_path):
-    from decomarl.render import complete_config, render_configs
+    from decomarl.studies.render import complete_config, render_configs
 
     with open(os.path.join(pistonball_run, "config.json")) as f:
         config = json.load(f)

@@ -1,4 +1,4 @@
-"""The run tools on hand-made inputs: decomarl.summarise (the numbers a researcher reads off) and sweep log names."""
+"""The run tools on hand-made inputs: decomarl.studies.summarise (the numbers a researcher reads off) and sweep log names."""
 from __future__ import annotations
 
 import json
@@ -98,7 +98,7 @@ def test_read_json_retries_until_the_writer_finishes(tmp_path, monkeypatch):
 
 
 def test_sweep_log_names_say_the_overrides_and_never_overwrite(tmp_path):
-    from decomarl.sweep import log_path
+    from decomarl.studies.sweep import log_path
 
     a = log_path(str(tmp_path), "pistonball_continuous", "jad3", ["actor_update=joint", "local_results_path=x"], (1,))
     assert os.path.basename(a) == "pistonball_continuous_jad3_actor_update=joint_s1.log"

@@ -51,7 +51,7 @@ def _config(run_dir: str) -> dict:
 
 
 def _sweep(args: list[str], cwd, env: dict[str, str], timeout: float) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "decomarl.sweep", *args], cwd=str(cwd), capture_output=True,
+    return subprocess.run([sys.executable, "-m", "decomarl.studies.sweep", *args], cwd=str(cwd), capture_output=True,
                           text=True, check=False, timeout=timeout, env={**os.environ, **env})
 
 
@@ -113,6 +113,6 @@ def test_time_limit_requeues_and_continues_the_same_run(per_job, slurm_cluster, 
         resumed_at = [int(t) for t in re.findall(r"loaded checkpoint .* \(t_env (\d+)\)", cout)]
         assert resumed_at == stopped  # each allocation went on from where the last one stopped
         for line in text.splitlines():  # the requeue story, for the record (pytest -s shows it)
-            if line.startswith(("decomarl.sweep:", "decomarl: interrupted")):
+            if line.startswith(("decomarl sweep:", "decomarl: interrupted")):
                 print(line)
         print(f"{run}: resumed at t_env {resumed_at}, test steps up to {steps[-1]}")

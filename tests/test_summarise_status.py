@@ -1,4 +1,4 @@
-"""decomarl.summarise on runs that did not simply complete: statuses, resumes, and means that leave
+"""decomarl.studies.summarise on runs that did not simply complete: statuses, resumes, and means that leave
 killed runs' partial numbers out unless asked."""
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""decomarl.sweep and decomarl.experiment with the local backend: grid × seeds expansion, bad
+"""decomarl.studies.sweep and decomarl.studies.experiment with the local backend: grid × seeds expansion, bad
 input before any run, a failing run listed with the one command that re-runs exactly it, a
 recipe whose second step starts from the first step's run dirs, the shipped recipes, and a sweep
 stopped by Ctrl-C or SIGTERM."""
@@ -18,10 +18,10 @@ from pathlib import Path
 
 import pytest
 from conftest import ROOT, read_run, sacred_run_dirs
-from decomarl.sweep import SweepError, expand, parse_grid
-from decomarl.sweep import main as sweep_main
-from decomarl.sweep.recipe import load_recipe
-from decomarl.sweep.slurm import parse_time
+from decomarl.studies.sweep import SweepError, expand, parse_grid
+from decomarl.studies.sweep import main as sweep_main
+from decomarl.studies.sweep.recipe import load_recipe
+from decomarl.studies.sweep.slurm import parse_time
 
 TINY = ["env_args.n_pistons=3", "batch_size=2", "test_nepisode=2", "test_interval=300", "log_interval=300",
         "use_tensorboard=False"]
@@ -92,7 +92,7 @@ def test_slurm_time_limits_in_minutes(text, minutes):
 @pytest.mark.skipif(shutil.which("sbatch") is None, reason="needs Slurm's sbatch on PATH (tests/servers.py installs it)")
 def test_gpus_per_task_reaches_the_job_script(tmp_path):
     import argparse
-    from decomarl.sweep.backends import add_backend_args, make_backend
+    from decomarl.studies.sweep.backends import add_backend_args, make_backend
     ap = argparse.ArgumentParser()
     add_backend_args(ap)
     args = ap.parse_args(["--backend", "slurm", "--time", "10", "--gpus-per-task", "2"])
@@ -107,7 +107,7 @@ def test_gpus_per_task_reaches_the_job_script(tmp_path):
 
 @pytest.mark.skipif(__import__("torch").cuda.is_available(), reason="this machine has a CUDA GPU")
 def test_a_gpu_run_for_a_cluster_passes_the_check_on_a_machine_without_one():
-    from decomarl.sweep.backends import validate_runs
+    from decomarl.studies.sweep.backends import validate_runs
     runs = expand("qmix", "pistonball", ["device=cuda"], [], [1])
     validate_runs(runs, here=False)  # the GPU is looked for where the run starts
     with pytest.raises(SweepError, match="device: 'cuda' asked for, but this torch"):
@@ -120,7 +120,7 @@ def test_bad_input_is_one_line_before_any_run(tmp_path, capsys):
             "with", *TINY, f"local_results_path={res}"]
     assert sweep_main(argv) == 2
     err = capsys.readouterr().err.strip()
-    assert err.startswith("decomarl.sweep: error: [2] qmix on pistonball, seed 1, lr=fast: lr") and "\n" not in err
+    assert err.startswith("decomarl sweep: error: [2] qmix on pistonball, seed 1, lr=fast: lr") and "\n" not in err
     assert not res.exists()  # nothing started, no log written
     assert sweep_main(["--config=qmix", "--env-config=pistonball", "--seeds", "1", "--partition", "p"]) == 2
     assert "--partition: an option of --backend slurm, not local" in capsys.readouterr().err
@@ -170,7 +170,7 @@ def test_recipe_seeds_per_job_packs_the_steps_without_a_source(tmp_path):
 def test_shipped_recipes_pass_the_config_check():
     """Every run of every recipe in experiments/ passes src/main.py's config check (a step that
     starts from an earlier step's run dirs is checked without that key)."""
-    from decomarl.experiment import check_recipe
+    from decomarl.studies.experiment import check_recipe
 
     paths = sorted(glob.glob(os.path.join(ROOT, "experiments", "*.yaml")))
     names = {os.path.basename(p) for p in paths}
@@ -225,15 +225,15 @@ def test_a_failed_run_is_listed_with_the_command_that_reruns_exactly_it(tmp_path
     args = ["--config=qmix", "--env-config=pistonball", "--seeds", "1", "--grid", "lr=1e6,0.001",
             "--backend", "local", "--parallel", "2",
             "with", *TINY, "t_max=300", "grad_norm_clip=1e9", f"local_results_path={res}"]
-    first = _module("decomarl.sweep", args, tmp_path)
+    first = _module("decomarl sweep", args, tmp_path)
     assert first.returncode == 1, first.stdout[-3000:] + first.stderr[-3000:]
     out = first.stdout
-    assert "decomarl.sweep: 1 of 2 runs did not complete:" in out
+    assert "decomarl sweep: 1 of 2 runs did not complete:" in out
     assert "  [1] qmix on pistonball, seed 1, lr=1e6: exit 1, FAILED, run dir " in out
     assert "[2] qmix on pistonball, seed 1, lr=0.001: COMPLETED" in out
     command = out.split("re-run exactly these:\n")[1].strip().splitlines()[0]
     argv = shlex.split(command)
-    assert argv[:3] == [sys.executable, "-m", "decomarl.sweep"] and argv[argv.index("--only") + 1] == "1"
+    assert argv[:3] == [sys.executable, "-m", "decomarl"] and argv[3] == "sweep" and argv[argv.index("--only") + 1] == "1"
     assert argv[argv.index("--only") + 2] == "with"
     statuses = {_config(r)["lr"]: read_run(r)["status"]
                 for r in sacred_run_dirs(str(res))}
@@ -266,7 +266,7 @@ def test_a_recipe_step_starts_from_the_run_dirs_of_an_earlier_step(tmp_path):
                   {"name": "evaluate", "config": "qmix", "env_config": "pistonball",
                    "with": {"env_args.n_pistons": 4, "transfer_from": "@train", "evaluate": True}}]}))
     res, out = tmp_path / "res", tmp_path / "study"
-    proc = _module("decomarl.experiment", [str(recipe), "--seeds", "1", "2", "--seeds-per-job", "2", "--out", str(out),
+    proc = _module("decomarl experiment", [str(recipe), "--seeds", "1", "2", "--seeds-per-job", "2", "--out", str(out),
                                            "with", f"local_results_path={res}"], tmp_path)
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
     manifest = json.loads((out / "runs.json").read_text())
@@ -284,9 +284,9 @@ def test_a_recipe_step_starts_from_the_run_dirs_of_an_earlier_step(tmp_path):
     assert "## train: qmix on pistonball" in summary and "## evaluate: qmix on pistonball" in summary
     assert f"| {trains[0]} | 1 |" in summary and f"| {trains[1]} | 2 |" in summary
     assert f"| {manifest['evaluate/2']['run_dirs'][0]} | 2 |" in summary
-    if "decomarl.plot is not installed" not in proc.stderr:
+    if "decomarl.studies.plot is not installed" not in proc.stderr:
         assert (out / "test_return_mean.png").stat().st_size > 0, proc.stderr
-    assert "decomarl.experiment: all 3 runs COMPLETED" in proc.stdout
+    assert "decomarl experiment: all 3 runs COMPLETED" in proc.stdout
 
 
 def _alive_with(tag: str) -> list[int]:
@@ -311,7 +311,7 @@ def test_a_stopped_sweep_stops_its_runs_with_a_checkpoint(tmp_path, signum):
     res = tmp_path / "res"
     args = ["--config=qmix", "--env-config=pistonball", "--seeds", "1", "2", "--backend", "local",
             "with", *TINY, "t_max=1000000", f"local_results_path={res}"]
-    sweep = subprocess.Popen([sys.executable, "-m", "decomarl.sweep", *args], cwd=str(tmp_path),
+    sweep = subprocess.Popen([sys.executable, "-m", "decomarl.studies.sweep", *args], cwd=str(tmp_path),
                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                              preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_IGN))  # noqa: PLW1509
     try:
@@ -338,7 +338,7 @@ def test_a_stopped_sweep_stops_its_runs_with_a_checkpoint(tmp_path, signum):
 
 def test_only_takes_run_ids_and_step_names():
     from types import SimpleNamespace
-    from decomarl.sweep.runs import SweepError, select
+    from decomarl.studies.sweep.runs import SweepError, select
     runs = [SimpleNamespace(id=i) for i in ("jad3/1", "jad3/2", "jad3_joint/1", "facmac/1")]
     assert [r.id for r in select(runs, ["jad3"])] == ["jad3/1", "jad3/2"]  # not jad3_joint
     assert [r.id for r in select(runs, ["facmac/1", "jad3/2", "facmac"])] == ["facmac/1", "jad3/2"]
@@ -366,8 +366,8 @@ def _fake_run(root: Path, seed: int, status: str, checkpoint: bool) -> str:
 def test_a_job_started_again_resumes_the_runs_it_can_and_starts_the_others(runs, resume, fresh, tmp_path):
     """A requeued job of seeds 1 2 3: runs with a checkpoint go on (together), COMPLETED ones are
     not run again, the seeds without a run or a checkpoint start afresh (their dead dirs dropped)."""
-    from decomarl.sweep.job import RunJob
-    from decomarl.utils.run_dir_file import read_run_dirs, write_run_dirs
+    from decomarl.studies.sweep.job import RunJob
+    from decomarl.records.run_dir_file import read_run_dirs, write_run_dirs
     dirs = {s: _fake_run(tmp_path, s, *how) for s, how in runs.items()}
     state = str(tmp_path / "state")
     write_run_dirs(state, list(dirs.values()))
@@ -383,7 +383,7 @@ def test_a_job_started_again_resumes_the_runs_it_can_and_starts_the_others(runs,
 def test_a_packed_run_stopped_and_started_again_resumes_both_seeds_in_one_process(tmp_path):
     """``--seeds-per-job 2``: one process trains seeds 1 and 2; stopped (as a requeue stops it), the
     job started again resumes both run dirs together and they complete."""
-    from decomarl.sweep.job import RunFailed, RunJob
+    from decomarl.studies.sweep.job import RunFailed, RunJob
     res = tmp_path / "res"
     (run,) = expand("qmix", "pistonball", [*TINY, "t_max=1500", "save_model=True", "save_model_interval=200",
                                            f"local_results_path={res}"], [], [1, 2], seeds_per_job=2)

@@ -102,9 +102,9 @@ def test_time_penalty_on_the_terminating_step_is_a_choice():
     ("episode", [(1, False), (1, False), (1, True), (1, False)], [0, 0, 3, 0]),
 ])
 def test_update_schedule_saves_updates_until_an_episode_ends(schedule, rounds, want):
-    from decomarl.run import Experiment
+    from decomarl.training.trainer import Trainer
     cfg = make_cfg("jad3", "pistonball_continuous", {**CONT, "update_schedule": schedule, "learning_starts": 0})
-    exp = Experiment(cfg, RecordingLogger(), None)
+    exp = Trainer(cfg, RecordingLogger(), None)
     try:
         assert [exp.updates_earned(n, ended) for n, ended in rounds] == want
         exp.runner.t_env = 0
@@ -234,7 +234,7 @@ def test_exploration_clock_is_read_per_episode_or_per_step(alg, env, clock):
 def test_extra_update_on_termination_counts_the_terminal_slot(extra, monkeypatch):
     """A real run on Hopper (random actions fall within ~100 steps, so episodes terminate):
     updates = transitions (+ terminated episodes with the key), as the thesis's L + 1."""
-    import decomarl.run as run_module
+    import decomarl.training.trainer as run_module
     from decomarl.runners import parallel_runner
 
     updates, terminated, samples = [], [], []
@@ -269,7 +269,7 @@ def test_extra_update_on_termination_counts_the_terminal_slot(extra, monkeypatch
 
 
 def test_extra_update_on_termination_needs_one_update_per_sample():
-    from decomarl.validate import ConfigError, validate
+    from decomarl.config.validate import ConfigError, validate
     cfg = make_cfg("jad3", "pistonball_continuous", {**CONT, "extra_update_on_termination": True,
                                                       "updates_per_round": 5})
     with pytest.raises(ConfigError, match="extra_update_on_termination"):

@@ -1,4 +1,4 @@
-"""The tools (decomarl.plot, decomarl.summarise, decomarl.experiment) on bad input: one line and
+"""The tools (decomarl.studies.plot, decomarl.studies.summarise, decomarl.studies.experiment) on bad input: one line and
 exit code 2 for a binary or unreadable file and for a folder with no runs; plot and summarise
 find the same runs at any depth (one search, ``utils.run_files.find_run_dirs``)."""
 from __future__ import annotations
@@ -10,7 +10,7 @@ import sys
 
 import pytest
 
-from decomarl.utils.run_files import find_run_dirs
+from decomarl.records.run_files import find_run_dirs
 
 BINARY = bytes(range(256)) * 4
 
@@ -30,20 +30,20 @@ def _run(folder, seed: int) -> str:
     return str(folder)
 
 
-@pytest.mark.parametrize("tool", ["decomarl.summarise", "decomarl.plot"])
+@pytest.mark.parametrize("tool", ["decomarl summarise", "decomarl plot"])
 def test_a_binary_metrics_file_is_one_line(tool, tmp_path):
     run = _run(tmp_path / "runs" / "1", 1)
     open(os.path.join(run, "metrics.json"), "wb").write(BINARY)
-    extra = ["--out", str(tmp_path / "fig.png")] if tool == "decomarl.plot" else []
+    extra = ["--out", str(tmp_path / "fig.png")] if tool == "decomarl plot" else []
     rc, lines = _tool(tool, str(tmp_path / "runs"), *extra, cwd=str(tmp_path))
     assert rc == 2 and len(lines) == 1, lines
     assert lines[0] == f"{tool}: error: {run}/metrics.json: not a text file (binary data at byte 128)", lines
 
 
-@pytest.mark.parametrize("tool", ["decomarl.summarise", "decomarl.plot"])
+@pytest.mark.parametrize("tool", ["decomarl summarise", "decomarl plot"])
 def test_no_runs_found_is_one_line(tool, tmp_path):
     (tmp_path / "empty" / "deeper").mkdir(parents=True)
-    extra = ["--out", str(tmp_path / "fig.png")] if tool == "decomarl.plot" else []
+    extra = ["--out", str(tmp_path / "fig.png")] if tool == "decomarl plot" else []
     rc, lines = _tool(tool, str(tmp_path / "empty"), *extra, cwd=str(tmp_path))
     assert rc == 2 and lines == [f"{tool}: error: no runs found under {tmp_path / 'empty'} (no folder there holds a "
                                  f"metrics.json)"], lines
@@ -52,8 +52,8 @@ def test_no_runs_found_is_one_line(tool, tmp_path):
 def test_a_binary_recipe_is_one_line(tmp_path):
     recipe = tmp_path / "r.yaml"
     recipe.write_bytes(BINARY)
-    rc, lines = _tool("decomarl.experiment", str(recipe), cwd=str(tmp_path))
-    assert rc == 2 and lines == [f"decomarl.experiment: error: {recipe}: not a text file (binary data at byte 128)"], \
+    rc, lines = _tool("decomarl experiment", str(recipe), cwd=str(tmp_path))
+    assert rc == 2 and lines == [f"decomarl experiment: error: {recipe}: not a text file (binary data at byte 128)"], \
         lines
 
 

@@ -1,7 +1,7 @@
 """transfer_from: a run starts from the agent weights of a run with another number of agents.
 
 Source runs are tiny (a few hundred env steps, a few updates) and written in-process; the runs
-that load them go through the config check and the real Experiment, the CLI ones through
+that load them go through the config check and the real Trainer, the CLI ones through
 ``decomarl.main.main`` (errors) or ``src/main.py`` (an evaluation).
 """
 from __future__ import annotations
@@ -15,10 +15,10 @@ import torch
 from decomarl.errors import CheckpointError
 from decomarl.main import main
 from decomarl.registry import controllers, learners
-from decomarl.run import Experiment, run_experiment
+from decomarl.training.trainer import Trainer, train_run
 from decomarl.runners.make_env import make_env
-from decomarl.utils.checkpoint import load_checkpoint, run_meta
-from decomarl.utils.transfer import transfer_state
+from decomarl.training.checkpoint import load_checkpoint, run_meta
+from decomarl.training.transfer import transfer_state
 
 from conftest import RecordingLogger, assert_completed, make_cfg, read_metrics, run_main, sacred_run_dirs
 
@@ -33,7 +33,7 @@ QMIX_SMALL = {**SMALL, "batch_size": 2, "buffer_size": 10, "epsilon_anneal_time"
 def _train_source(run_dir: str, alg: str, env: str, **overrides) -> dict:
     """A tiny training run that writes its checkpoint into ``run_dir``; its result."""
     os.makedirs(run_dir)
-    return run_experiment(make_cfg(alg, env, overrides), RecordingLogger(), run_dir)
+    return train_run(make_cfg(alg, env, overrides), RecordingLogger(), run_dir)
 
 
 def _learner(alg: str, env: str, **overrides):
@@ -45,9 +45,9 @@ def _learner(alg: str, env: str, **overrides):
     return learners.get(cfg.learner)(controllers.get(cfg.mac)(info, cfg), info, cfg), cfg, info
 
 
-def _evaluate_in_process(alg: str, env: str, **overrides) -> tuple[Experiment, dict]:
-    """An Experiment with ``evaluate=True`` (transfer, then the test episodes, no training)."""
-    exp = Experiment(make_cfg(alg, env, {**overrides, "evaluate": True}), RecordingLogger(), None)
+def _evaluate_in_process(alg: str, env: str, **overrides) -> tuple[Trainer, dict]:
+    """An Trainer with ``evaluate=True`` (transfer, then the test episodes, no training)."""
+    exp = Trainer(make_cfg(alg, env, {**overrides, "evaluate": True}), RecordingLogger(), None)
     try:
         return exp, exp.train()
     finally:
@@ -95,7 +95,7 @@ def test_qmix_5_to_8_loads_the_agent_weights_and_nothing_else(qmix5):
     own, _ = _evaluate_in_process("qmix", "pistonball", **over, transfer_from=src, transfer_targets="source")
     _assert_same(own.learner.target_mac, saved["target_mac"], "target_mac")  # the source's own target
 
-    fresh = Experiment(make_cfg("qmix", "pistonball", over), RecordingLogger(), None)  # same seed, no transfer
+    fresh = Trainer(make_cfg("qmix", "pistonball", over), RecordingLogger(), None)  # same seed, no transfer
     try:
         assert not torch.equal(fresh.learner.mac.agent.fc1.weight, learner.mac.agent.fc1.weight)
         _assert_same(learner.mixer, fresh.learner.mixer.state_dict(), "mixer")  # freshly initialised

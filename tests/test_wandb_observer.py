@@ -95,7 +95,7 @@ def test_wandb_bad_input_is_one_line_and_no_run_dir(case, tmp_path, monkeypatch,
     extra, needles = ["wandb_mode=cloud"], ["wandb_mode", "'offline'", "cloud"]
     if case == "no_package":
         monkeypatch.setitem(sys.modules, "wandb", None)  # import wandb fails as if not installed
-        monkeypatch.delitem(sys.modules, "decomarl.utils.wandb_records", raising=False)
+        monkeypatch.delitem(sys.modules, "decomarl.records.wandb_records", raising=False)
         extra, needles = [], ["observers", "'wandb' needs wandb", "decomarl[wandb]"]
     rc = main(["main.py", *RUN, f"local_results_path={tmp_path / 'res'}", "observers=[file,wandb]", *extra])
     lines = capsys.readouterr().err.strip().splitlines()

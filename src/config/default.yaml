@@ -38,8 +38,8 @@ checkpoint_path: ""      # str | a run dir (or its models/ dir, or a checkpoint.
 load_step: 0             # int [0, inf) | 0: latest; else the saved step closest to this
 evaluate: false          # bool | with checkpoint_path or transfer_from: only run the test episodes
 resume: ""               # str | a run dir to continue in place: its latest checkpoint, the same run record (metrics and cout.txt go on)
-seeds: null              # list? | several seeds in one process, e.g. [1,2,3,4,5]: one ordinary run (and run dir) per seed, each as `seed=<s>` alone would train it; null: the one run of `seed`
-replica_update: auto     # {auto, joint, each} | with seeds: joint: the replicas' losses as one computation (the actor-critic learners; others go replica by replica); each: replica by replica (each replica then computes exactly its single run); auto: joint on a GPU, each on the CPU, where joint measured slower (docs/performance.md)
+seeds: null              # list? | several seeds, e.g. [1,2,3,4,5]: one ordinary run (and run dir) per seed, each exactly the run `seed=<s>`, seeds_parallel at a time; null: the one run of `seed`
+seeds_parallel: 1        # int [1, 64] | with seeds (or a resume list): how many of its runs train at once, each in its own process
 transfer_from: ""        # str | a run dir (or its models/ dir, or a checkpoint.pt; load_step picks the step) whose agent weights (agent network; actors and per-agent critics) start this run with a fresh mixer and optimisers at t_env 0; the agent count may differ
 transfer_targets: online # {online, source} | with transfer_from, target networks start as copies of the loaded online ones (the thesis) or load the source's targets
 

@@ -91,7 +91,7 @@ def _worker(remote: Any, cfg: dict, plugins: list[str]) -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles these, then closes us
     signal.signal(signal.SIGTERM, signal.SIG_IGN)
     try:
-        from ..config_view import FrozenConfig
+        from ..config.view import FrozenConfig
         from ..registry import load_components
         from .make_env import make_env
         load_components(plugins)
