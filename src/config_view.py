@@ -1,18 +1,24 @@
 """A read-only view of the merged run config: attribute access, no rewriting."""
 from __future__ import annotations
 
-from typing import Any, Iterator, Mapping
+from contextlib import contextmanager
+from typing import Any, Callable, Iterator, Mapping
+
+_on_read: Callable[[str], None] | None = None  # record_reads' hook, off by default
 
 
 class FrozenConfig(Mapping[str, Any]):
     """Nested mapping with attribute access; assigning raises ``TypeError``."""
 
-    __slots__ = ("_data",)
+    __slots__ = ("_data", "_top")
 
-    def __init__(self, data: Mapping[str, Any]) -> None:
+    def __init__(self, data: Mapping[str, Any], _top: bool = True) -> None:
         object.__setattr__(self, "_data", {k: _freeze(v) for k, v in data.items()})
+        object.__setattr__(self, "_top", _top)
 
     def __getattr__(self, name: str) -> Any:
+        if _on_read is not None and self._top:
+            _on_read(name)
         try:
             return self._data[name]
         except KeyError:
@@ -22,6 +28,8 @@ class FrozenConfig(Mapping[str, Any]):
         raise TypeError(f"config is read-only (tried to set '{name}')")
 
     def __getitem__(self, key: str) -> Any:
+        if _on_read is not None and self._top:
+            _on_read(key)
         return self._data[key]
 
     def __iter__(self) -> Iterator[str]:
@@ -40,9 +48,21 @@ class FrozenConfig(Mapping[str, Any]):
         return (FrozenConfig, (self.to_dict(),))
 
 
+@contextmanager
+def record_reads(hook: Callable[[str], None]) -> Iterator[None]:
+    """Call ``hook(key)`` on every read of a top-level key of any run config (attribute, item,
+    ``get`` or ``in``) while the block runs: the test that each component declares what it reads."""
+    global _on_read
+    previous, _on_read = _on_read, hook
+    try:
+        yield
+    finally:
+        _on_read = previous
+
+
 def _freeze(v: Any) -> Any:
     if isinstance(v, Mapping):
-        return FrozenConfig(v)
+        return FrozenConfig(v, _top=False)
     if isinstance(v, list):
         return tuple(_freeze(x) for x in v)
     return v

@@ -95,7 +95,7 @@ def prepare(argv: list[str], here: bool = True) -> tuple[str, str, dict[str, Any
     cfg = members[0] if len(members) == 1 else resumed_group(members)  # before the envs are built
     load_components(cfg.get("plugins") or [])
     for member in members:
-        validate(member, alg_name=alg, here=here, given=flat)
+        validate(member, alg_name=alg, here=here, given=flat, files=layer_paths(alg, env))
     return alg, env, load_layers(alg, env), rest, cfg
 
 

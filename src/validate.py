@@ -25,11 +25,13 @@ from .utils.run_dir_lock import refuse_if_locked
 from .utils.transfer import declared, read_source, transfer_state
 
 
-def validate(cfg: Mapping[str, Any], alg_name: str = "", here: bool = True, given: Iterable[str] = ()) -> None:
+def validate(cfg: Mapping[str, Any], alg_name: str = "", here: bool = True, given: Iterable[str] = (),
+             files: Iterable[str] = ()) -> None:
     """Raise a one-line error for anything that would fail later in the run. ``here``: the run will
     run on this machine (a sweep checking runs for a cluster passes False: whether the GPU that
     ``device`` names exists is then checked where the run starts); ``given``: the keys the command
-    line set (each must be read by the chosen components, ``key_readers``)."""
+    line set and ``files`` the config layers (each key the user set must be read by the chosen
+    components, ``key_readers``)."""
     for key, reg in (("env", envs), ("learner", learners), ("mac", controllers), ("runner", runners)):
         _known(key, cfg.get(key), reg)
     for key, reg in (("agent", agents), ("actor", agents), ("mixer", mixers)):
@@ -38,7 +40,7 @@ def validate(cfg: Mapping[str, Any], alg_name: str = "", here: bool = True, give
     learner_cls = learners.get(cfg["learner"])
     check_components_fit(cfg, alg_name)
     _related_keys(cfg, here)
-    check_given_keys(cfg, given)
+    check_given_keys(cfg, given, files)
     if hasattr(learner_cls, "check_config"):  # a learner's own constraints (e.g. JAD3's joint update needs a mixer)
         try:
             learner_cls.check_config(cfg)

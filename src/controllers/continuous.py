@@ -30,6 +30,9 @@ class ContinuousController(nn.Module):
     """Deterministic actors (``actor_groups`` sharing) with Gaussian exploration, actions in the env's bounds."""
 
     action_type, output = "continuous", "actions"  # contracts.Controller
+    # key_readers: the config keys it reads
+    reads_keys = frozenset({"actor", "actor_groups", "actor_hidden_dim", "obs_agent_id", "obs_history",
+        "sigma_start", "sigma_finish", "sigma_anneal_time", "sigma_schedule", "start_steps"})
 
     def __init__(self, info: EnvInfo, cfg: Any) -> None:
         super().__init__()

@@ -21,6 +21,9 @@ class DiscreteController(nn.Module):
     """All agents in one batched network; input = obs [+ one-hot last action] [+ one-hot agent id]."""
 
     action_type, output = "discrete", "agent_q"  # contracts.Controller
+    # key_readers: the config keys it reads
+    reads_keys = frozenset({"agent", "agent_groups", "hidden_dim", "obs_last_action", "obs_agent_id",
+        "epsilon_start", "epsilon_finish", "epsilon_anneal_time"})
 
     def __init__(self, info: EnvInfo, cfg: Any) -> None:
         super().__init__()

@@ -50,6 +50,8 @@ class DQNController(nn.Module):
     """One agent: its observation (the global state) -> Q(s, ·) over ``info.n_actions`` joint actions."""
 
     action_type, output = "discrete", "joint_q"  # contracts.Controller
+    # key_readers: the config keys it reads
+    reads_keys = frozenset({"agent", "hidden_dim", "epsilon_start", "epsilon_finish", "epsilon_anneal_time"})
 
     def __init__(self, info: EnvInfo, cfg: Any) -> None:
         super().__init__()

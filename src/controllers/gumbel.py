@@ -30,6 +30,8 @@ class GumbelController(DiscreteController):
     """All agents' actors in one batched GRU network (``agent_groups`` sharing); outputs logits."""
 
     output = "agent_logits"  # contracts.Controller
+    # key_readers: the config keys it reads
+    reads_keys = frozenset({"exploration", "test_epsilon"})
 
     def __init__(self, info: EnvInfo, cfg: Any) -> None:
         super().__init__(info, cfg)

@@ -39,6 +39,8 @@ class MultiAgentEnv:
 
     #: "discrete", "continuous", or "either" when an env_args key chooses
     action_types: tuple[str, ...] = ("discrete",)
+    # key_readers: the config keys it reads (env_args' own keys: from_args checks them)
+    reads_keys = frozenset({"env_args"})
 
     @classmethod
     def action_type_for(cls, env_args: Mapping[str, Any]) -> str:

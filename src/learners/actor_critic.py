@@ -73,6 +73,11 @@ class ActorCriticLearner:
     # contracts.Learner: what it needs from the env, controller, buffer and mixer
     action_type, buffer, controller_output = "continuous", "transition", "actions"
     needs_mixer, single_agent = "optional", None
+    # key_readers: the config keys it reads
+    reads_keys = frozenset({"actions_regularization", "actor_grad_norm_clip", "actor_lr", "actor_optimizer_epsilon",
+        "actor_preact_reg", "compile", "critic", "critic_grad_norm_clip", "critic_groups", "critic_hidden_dim",
+        "critic_lr", "critic_optimizer_epsilon", "gamma", "mixer", "obs_agent_id", "optimizer_epsilon",
+        "target_tau"})
     n_approx = 1
     # weights that fit another number of agents (utils/transfer.py); the mixer is sized by the count
     transferable = {"mac": "actor_groups", "target_mac": "actor_groups",

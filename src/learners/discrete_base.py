@@ -10,6 +10,9 @@ class DiscreteLearner:
     running statistics; None where absent) whose state, with ``n_updates``, is the learner's."""
 
     action_type, needs_mixer, single_agent = "discrete", "none", None
+    # key_readers: the config keys it reads
+    reads_keys = frozenset({"gamma", "lr", "optimizer_epsilon", "grad_norm_clip", "target_update_mode",
+        "target_update_interval", "target_tau"})
     n_updates: int
 
     def checkpointed(self) -> dict[str, Any]:

@@ -92,6 +92,9 @@ def _fits(n_joint: int, input_dim: int, cfg: Mapping[str, Any]) -> bool:
 class DQNLearner(DiscreteLearner):
     # contracts.Learner: one agent acting for all (single_agent_view), Q over the joint action
     buffer, controller_output, single_agent = "transition_discrete", "joint_q", True
+    # key_readers: the config keys it reads
+    reads_keys = frozenset({"double_q", "standardise_rewards", "standardise_returns", "standardisation",
+        "return_scale_from"})
     transferable: dict[str, str] = {}  # one joint-action network, sized by the agent count: nothing transfers
 
     @classmethod

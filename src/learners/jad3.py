@@ -31,6 +31,10 @@ def target_policy_noise(actions: torch.Tensor, sigma: float, clip: float, genera
 @learners.register("jad3")
 class JAD3Learner(ActorCriticLearner):
     n_approx = 2
+    # key_readers: the config keys it reads
+    reads_keys = frozenset({"actor_min", "actor_update", "critic_clip_per_approximation", "policy_delay",
+        "policy_delay_first", "target_noise_clip", "target_sigma_clock", "target_sigma_start",
+        "target_sigma_finish", "target_sigma_anneal_time", "sigma_schedule", "sigma_anneal_time", "start_steps"})
 
     @classmethod
     def check_config(cls, cfg: Mapping[str, Any]) -> None:

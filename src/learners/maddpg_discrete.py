@@ -40,6 +40,9 @@ def greedy_one_hot(logits: torch.Tensor, avail: torch.Tensor) -> torch.Tensor:
 class MADDPGDiscreteLearner(DiscreteLearner):
     # contracts.Learner: Gumbel-softmax actors on whole episodes, one central critic (no mixer)
     buffer, controller_output = "episode", "agent_logits"
+    # key_readers: the config keys it reads
+    reads_keys = frozenset({"critic", "critic_hidden_dim", "critic_lr", "gumbel_temperature", "actor_logit_reg",
+        "td_lambda"})
     transferable = {"mac": "agent_groups", "target_mac": "agent_groups"}  # the central critic reads all N actions
 
     def __init__(self, mac: Any, info: EnvInfo, cfg: Any) -> None:

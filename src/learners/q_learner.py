@@ -35,6 +35,9 @@ from .targets import TargetUpdater, adam, grad_step, masked_mse, td_lambda_targe
 class QLearner(DiscreteLearner):
     # contracts.Learner: recurrent agents' Q-values on whole episodes, mixed (QMIX, VDN) or not (IQL)
     buffer, controller_output, needs_mixer = "episode", "agent_q", "optional"
+    # key_readers: the config keys it reads
+    reads_keys = frozenset({"mixer", "double_q", "standardise_rewards", "standardise_rewards_shift",
+        "target_unroll_from", "td_lambda"})
     # weights that fit another number of agents (utils/transfer.py); the mixer is sized by the count
     transferable = {"mac": "agent_groups", "target_mac": "agent_groups"}
 

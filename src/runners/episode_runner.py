@@ -32,6 +32,8 @@ def summarise_tests(returns: list[float], lengths: list[int]) -> dict[str, float
 @runners.register("episode")
 class EpisodeRunner:
     collects = "episode"  # contracts.Runner: one whole episode per round
+    # key_readers: the config keys it reads
+    reads_keys = frozenset({"train_seeding", "test_seed", "test_seeding", "exploration_clock"})
     """A training env (seeded once with the run seed) and a separate test env."""
 
     def __init__(self, cfg: Any) -> None:

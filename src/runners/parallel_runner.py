@@ -36,6 +36,9 @@ def returns_to_go(rewards: list[np.ndarray], ids: list[np.ndarray], n_envs: int,
 @runners.register("parallel")
 class ParallelRunner:
     collects = "transition"  # contracts.Runner: transitions of batch_size_run envs per round
+    # key_readers: the config keys it reads
+    reads_keys = frozenset({"batch_size_run", "env_step_timeout", "train_seeding", "test_seed", "test_seeding",
+        "exploration_clock", "obs_history", "gamma"})
     def __init__(self, cfg: Any) -> None:
         self.cfg = cfg
         self.n_envs = int(cfg.batch_size_run)

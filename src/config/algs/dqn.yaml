@@ -31,4 +31,5 @@ batch_size: 256
 buffer_size: 100000
 grad_norm_clip: 500.0
 extra_update_on_termination: true   # L + 1 updates for an episode that terminated at L (the saved configuration's n_batches_to_sample: -1)
+updates_per_round: 0      # one update per new transition on every env config (not the 1,000 per round of the generic adapters' 8-env schedule)
 exploration_clock: step   # ε/σ and start_steps read the count at each env step (the saved configuration's counter)

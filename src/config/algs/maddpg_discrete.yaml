@@ -28,3 +28,7 @@ target_update_interval: 200  # int [1, inf) | updates between hard target copies
 target_tau: 0.005        # float (0, 1] | Polyak step per update (soft mode)
 buffer_size: 1000
 exploration_clock: step   # ε read at each env step, as the saved configuration (no increase_step_counter)
+# One env and one update per new episode on every env config (the generic adapters' env configs
+# ask for 8 envs and 1,000 updates per round, the schedule of the transition methods).
+batch_size_run: 1
+updates_per_round: 0

@@ -104,6 +104,10 @@ class TransformerAgent(nn.Module):
     """Q-values of every agent at once; inputs ``(..., n_agents, k·z [+ n_actions])``: the flat
     observation of ``k`` entities of ``z`` features, then the last action's one-hot if used."""
 
+    # key_readers: the config keys it reads
+    reads_keys = frozenset({"agent_groups", "obs_agent_id", "obs_last_action", "transf_embed", "transf_heads",
+        "transf_blocks", "transf_ff_mult", "transf_variant"})
+
     def __init__(self, entity_dim: int, n_actions: int, n_agents: int, last_action: bool = True,
                  embed: int = 32, heads: int = 4, blocks: int = 2, ff_mult: int = 4, variant: str = "thesis") -> None:
         super().__init__()

@@ -35,6 +35,9 @@ class TransformerMixer(nn.Module):
     """``forward(agent_qs (B, T, N), states (B, T, S), agent_hidden (B, T, N, H) | None) -> (B, T, 1)``."""
 
     takes_agent_hidden = True  # the Q-learner passes the agents' hidden tokens
+    # key_readers: the config keys it reads
+    reads_keys = frozenset({"transf_embed", "transf_heads", "transf_blocks", "transf_ff_mult", "transf_variant",
+        "transf_mixer_recurrent"})
 
     def __init__(self, state_entity_dim: int, agent_hidden_dim: int, embed: int = 32, heads: int = 4,
                  blocks: int = 2, ff_mult: int = 4, recurrent: bool = True, variant: str = "thesis") -> None:
