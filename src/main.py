@@ -146,6 +146,8 @@ def make_experiment(alg: str, env: str, layers: dict[str, Any], body: Body = run
         ended = False  # the body returned: a failed last flush then fails the run
         try:
             result = body(cfg, logger, run_dir)
+            if logger.io_error is not None:  # a TensorBoard write refused after the loop's last flush
+                raise logger.io_error
             ended = True
             return result
         except RunError as e:
@@ -192,6 +194,9 @@ def run_sacred(ex: Experiment, argv: list[str], normalise: Callable[[dict], dict
     except RunError as e:
         print(f"decomarl: error: {label}{e}{final_write_error(ex.observers)}", file=sys.stderr)
         return 1
+    except ConfigError as e:  # the run dir could not be started (the disk filled up since the config check)
+        print(f"decomarl: error: {label}{e}", file=sys.stderr)
+        return 2
     except RunInterrupted as e:
         print(f"decomarl: interrupted: {label}{e}", file=sys.stderr)
         return 128 + e.signum

@@ -22,6 +22,7 @@ from .runners.make_env import make_env
 from .utils.checkpoint import check_fits, check_meta, check_weights_finite, load_checkpoint, run_meta
 from .utils.device import resolve_device
 from .utils.run_dir_lock import refuse_if_locked
+from .utils.sacred_files import RESERVE_BYTES
 from .utils.transfer import declared, read_source, transfer_state
 
 
@@ -213,9 +214,11 @@ def check_results_path(path: str) -> None:
         probe = parent
     if not os.path.isdir(probe):
         raise ConfigError(f"local_results_path={path}: {probe} is a file, not a directory")
-    try:  # os.access is no help as root: try for real
-        with tempfile.TemporaryFile(dir=probe):
-            pass
+    try:  # os.access is no help as root: try for real, with the bytes a run dir holds in reserve
+        with tempfile.TemporaryFile(dir=probe) as f:
+            f.write(os.urandom(RESERVE_BYTES))
+            f.flush()
+            os.fsync(f.fileno())
     except OSError as e:
         raise ConfigError(f"local_results_path={path}: cannot write in {probe} ({e.strerror})") from None
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import os
 import shutil
+import signal
 import subprocess
 import time
 
@@ -37,9 +38,9 @@ def tmpfs(tmp_path):
     subprocess.run(["umount", "-l", str(mnt)], capture_output=True)
 
 
-def _start_and_wait_for_checkpoints(res, cwd, n: int = 1):
+def _start_and_wait_for_checkpoints(res, cwd, n: int = 1, extra: tuple[str, ...] = ()):
     """A long QMIX run under ``res``; returns (process, run dir) once it has ``n`` checkpoints."""
-    proc = start_main([*SMALL_QMIX, *LONG, f"local_results_path={res}"], cwd=str(cwd))
+    proc = start_main([*SMALL_QMIX, *LONG, *extra, f"local_results_path={res}"], cwd=str(cwd))
     t0 = time.time()
     while True:
         assert proc.poll() is None, proc.communicate()[1][-3000:]
@@ -67,10 +68,32 @@ def _assert_checkpoints_whole(run: str) -> None:
 
 
 def _fill(mnt, leave: int) -> None:
-    """Fill the file system at ``mnt`` up to ``leave`` bytes free."""
-    with open(os.path.join(mnt, "filler"), "wb") as f:
-        free = os.statvfs(mnt).f_bavail * os.statvfs(mnt).f_frsize
-        f.write(b"\0" * max(0, free - leave))
+    """Fill the file system at ``mnt`` up to ``leave`` bytes free (0: until it refuses a byte)."""
+    try:
+        with open(os.path.join(mnt, "filler"), "wb") as f:
+            free = os.statvfs(mnt).f_bavail * os.statvfs(mnt).f_frsize
+            f.write(b"\0" * max(0, free - leave))
+            while not leave:
+                f.write(b"\0" * 4096)
+                f.flush()
+    except OSError as e:
+        assert e.errno == 28 and not leave, e  # ENOSPC: full
+
+
+def _remount_read_only(mnt) -> None:
+    """``mount -o remount,ro`` (retried: it is refused while a checkpoint is open for writing)."""
+    for _ in range(200):
+        if subprocess.run(["mount", "-o", "remount,ro", str(mnt)], capture_output=True).returncode == 0:
+            return
+        time.sleep(0.02)
+    raise AssertionError(f"could not remount {mnt} read-only")
+
+
+def _one_line_end(lines: list[str], needle: str) -> str:
+    """The run's last line, a one-line error holding ``needle``; no traceback anywhere."""
+    assert lines[-1].startswith("decomarl: error: ") and needle in lines[-1], lines[-20:]
+    assert not any("Traceback" in ln or "Exception in thread" in ln for ln in lines), lines
+    return lines[-1]
 
 
 def test_full_disk_fails_the_run_in_one_line_and_keeps_the_checkpoints(tmpfs):
@@ -136,6 +159,75 @@ def test_immutable_models_folder_fails_the_run(tmpfs):
     assert rc == 1, lines[-20:]
     assert lines[-1].startswith(f"decomarl: error: cannot write {models}/") and "(EPERM)" in lines[-1], lines[-1]
     assert read_run(run)["status"] == "FAILED"
+    _assert_checkpoints_whole(run)
+
+
+def test_tensorboard_writer_thread_disk_full_fails_the_run_in_one_line(tmp_path):
+    """The event file's writes go through TensorBoard's own thread: a 64 KB tmpfs mounted over the
+    run's tb/ and filled makes them (and only them) fail with ENOSPC."""
+    res = tmp_path / "res"
+    proc, run = _start_and_wait_for_checkpoints(res, tmp_path, extra=("use_tensorboard=True",))
+    tb = os.path.join(run, "tb")
+    if subprocess.run(["mount", "-t", "tmpfs", "-o", "size=64k", "tmpfs", tb], capture_output=True).returncode:
+        proc.kill()
+        pytest.skip("mounting a tmpfs needs root")
+    try:
+        _fill(tb, leave=0)
+        rc, lines = _finish(proc)
+    finally:
+        subprocess.run(["umount", "-l", tb], capture_output=True)
+    assert rc == 1, lines[-20:]
+    line = _one_line_end(lines, "No space left on device (ENOSPC); run stopped, last checkpoint")
+    assert line.startswith(f"decomarl: error: cannot write {tb}/events.out.tfevents."), line
+    assert read_run(run)["status"] == "FAILED"
+    _assert_checkpoints_whole(run)
+
+
+def test_zero_bytes_free_mid_run_marks_the_run_failed(tmpfs):
+    """Not one byte left: the run dir's reserve, removed before the final status, gives run.json room."""
+    res = tmpfs / "res"
+    proc, run = _start_and_wait_for_checkpoints(res, tmpfs.parent)
+    _fill(tmpfs, leave=0)
+    rc, lines = _finish(proc)
+    assert rc == 1, lines[-20:]
+    line = _one_line_end(lines, "No space left on device (ENOSPC); run stopped, last checkpoint")
+    assert "not updated" not in line and "?" not in line.split(";")[0], line
+    assert read_run(run)["status"] == "FAILED"
+    assert not os.path.exists(os.path.join(run, ".reserve"))
+    _assert_checkpoints_whole(run)
+
+
+def test_zero_bytes_free_at_the_start_is_refused_before_a_run_dir(tmpfs):
+    _fill(tmpfs, leave=0)
+    res = tmpfs / "res"
+    rc, lines = _finish(start_main([*SMALL_QMIX, f"local_results_path={res}"], cwd=str(tmpfs.parent)))
+    assert rc == 2 and len(lines) == 1, lines
+    assert lines[0] == f"decomarl: error: local_results_path={res}: cannot write in {tmpfs} (No space left on " \
+                       f"device)", lines
+    assert not os.path.exists(res)
+
+
+@pytest.mark.parametrize("fault", ["full", "read_only"])
+def test_sigterm_when_run_json_cannot_be_written(fault, tmpfs):
+    """SIGTERM asks for a checkpoint on a disk that takes none: one line, a non-zero exit, the
+    earlier checkpoints whole; run.json marked where the disk allows, else the line says so."""
+    res = tmpfs / "res"
+    proc, run = _start_and_wait_for_checkpoints(res, tmpfs.parent)
+    before = {f: os.path.getmtime(os.path.join(run, "models", f, FILE)) for f in os.listdir(os.path.join(run, "models"))}
+    if fault == "full":
+        _fill(tmpfs, leave=0)
+    else:
+        _remount_read_only(tmpfs)
+    proc.send_signal(signal.SIGTERM)
+    rc, lines = _finish(proc)
+    assert rc == 1, lines[-20:]
+    if fault == "full":
+        _one_line_end(lines, "No space left on device (ENOSPC); run stopped, last checkpoint")
+        assert read_run(run)["status"] == "FAILED"
+    else:
+        line = _one_line_end(lines, "Read-only file system (EROFS); run stopped, last checkpoint")
+        assert line.endswith("; run.json not updated: Read-only file system (EROFS)"), line
+    assert {f: os.path.getmtime(os.path.join(run, "models", f, FILE)) for f in before} == before
     _assert_checkpoints_whole(run)
 
 

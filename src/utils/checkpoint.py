@@ -92,11 +92,17 @@ def save_checkpoint(run_dir: str, t_env: int, state: dict[str, Any]) -> str:
         os.replace(tmp, path)  # never leave a half-written checkpoint
     except BaseException as e:
         _discard(tmp, made)
-        if isinstance(e, OSError) and e.filename == tmp:
-            e.filename = path  # the file the user knows
+        name_the_file(e, tmp, path)
         raise
     _fsync_dir(folder)
     return path
+
+
+def name_the_file(e: BaseException, tmp: str, path: str) -> None:
+    """An ``OSError`` of writing ``tmp`` (or of a write call, which names no file) names ``path``,
+    the file the user knows."""
+    if isinstance(e, OSError) and e.filename in (None, tmp):
+        e.filename = path
 
 
 class _WriteErrors:

@@ -1,12 +1,20 @@
-"""Console, Sacred and TensorBoard logging of scalars."""
+"""Console, Sacred and TensorBoard logging of scalars.
+
+TensorBoard's event writer writes from a thread of its own; a write the disk refuses there is
+raised again in the loop by the next ``log_stat`` or ``flush`` (as the other disk errors, one
+line naming the event file), never printed as the thread's traceback.
+"""
 from __future__ import annotations
 
 import logging
 import sys
+import threading
 from collections import defaultdict
 from typing import Any, Callable
 
 import numpy as np
+
+from .io_errors import is_disk_error
 
 
 class CurrentStderrHandler(logging.Handler):
@@ -67,9 +75,12 @@ class Logger:
         self.sacred_run = sacred_run
         self._flush = flush
         self.writer = None
+        self.io_error: OSError | None = None  # a refused TensorBoard write met at close()
         if tb_dir:
             from torch.utils.tensorboard import SummaryWriter
+            _quiet_event_writer_threads()
             self.writer = SummaryWriter(tb_dir)
+            self.tb_file = getattr(self.writer.file_writer.event_writer, "_file_name", tb_dir)
         self.recent: dict[str, list[tuple[int, float]]] = defaultdict(list)
 
     def log_stat(self, key: str, value: float, t: int) -> None:
@@ -78,7 +89,7 @@ class Logger:
         if self.sacred_run is not None:
             self.sacred_run.log_scalar(key, value, t)
         if self.writer is not None:
-            self.writer.add_scalar(key, value, t)
+            self._tb(self.writer.add_scalar, key, value, t)
 
     def print_recent(self, t_env: int) -> None:
         """One console line with the latest value of each headline stat."""
@@ -95,11 +106,42 @@ class Logger:
         if self._flush is not None:
             self._flush()
         if self.writer is not None:
-            self.writer.flush()
+            self._tb(self.writer.flush)
 
     def close(self) -> None:
+        """Close the event file; a write its thread could not make is kept in ``io_error``."""
         if self.writer is not None:
-            self.writer.close()
+            try:
+                self._tb(self.writer.flush)
+            except OSError as e:
+                self.io_error = e
+            finally:
+                self.writer.close()
+
+    def _tb(self, call: Callable[..., None], *args: Any) -> None:
+        """A call of the TensorBoard writer; its thread's refused write names the event file."""
+        try:
+            call(*args)
+        except OSError as e:
+            if e.filename is None:
+                e.filename = self.tb_file
+            raise
+
+
+def _quiet_event_writer_threads() -> None:
+    """Keep the traceback of a disk error in TensorBoard's writer thread off stderr: the writer
+    raises it again in the loop (``Logger._tb``)."""
+    previous = threading.excepthook
+    if getattr(previous, "quiets_event_writers", False):
+        return
+
+    def hook(args: Any) -> None:
+        if type(args.thread).__name__ == "_AsyncWriterThread" and is_disk_error(args.exc_value):
+            return
+        previous(args)
+
+    hook.quiets_event_writers = True  # type: ignore[attr-defined]
+    threading.excepthook = hook
 
 
 def mean_stats(stats: list[dict[str, float]]) -> dict[str, float]:

@@ -6,6 +6,10 @@ and renamed over the old one. Sacred's 10-second heartbeat thread is turned off
 (``SETTINGS.DEFAULT_BEAT_INTERVAL = 0`` in ``main.py``); the loop flushes instead at every log
 interval, test and checkpoint (``flush_run``), from its own thread.
 
+A run dir holds ``.reserve`` (``RESERVE_BYTES``) while the run lives: it is removed just before
+the final status is written, so that a disk that filled up during the run still has room to mark
+run.json FAILED / INTERRUPTED / COMPLETED.
+
 With ``resume_dir`` the observer continues an existing run directory instead of making a new
 one: ``metrics.json`` and ``cout.txt`` are appended to (Sacred's own file observer reads and
 extends ``metrics.json``), ``run.json`` keeps the first start time and lists each resume.
@@ -19,8 +23,34 @@ from typing import Any
 from sacred.observers import FileStorageObserver
 from sacred.serializer import flatten
 
-from .io_errors import cause, run_io_error
-from .run_dir_lock import RunDirLock
+from ..errors import ConfigError
+from .checkpoint import name_the_file
+from .io_errors import cause, describe, run_io_error
+from .run_dir_lock import LOCK_FILE, RunDirLock
+
+RESERVE = ".reserve"
+RESERVE_BYTES = 256 * 1024  # room for the final run.json (a failed run's holds its traceback)
+
+
+def hold_reserve(run_dir: str) -> str:
+    """Write ``<run_dir>/.reserve`` (incompressible bytes, synced to the disk); -> its path."""
+    path = os.path.join(run_dir, RESERVE)
+    try:
+        with open(path, "wb") as f:
+            f.write(os.urandom(RESERVE_BYTES))
+            f.flush()
+            os.fsync(f.fileno())
+    except OSError as e:
+        _remove(path)
+        raise ConfigError(f"local_results_path: cannot start a run in {run_dir}: cannot write {describe(e)}") from None
+    return path
+
+
+def _remove(path: str) -> None:
+    try:
+        os.remove(path)
+    except OSError:
+        pass
 
 
 class DurableFileStorageObserver(FileStorageObserver):
@@ -30,11 +60,19 @@ class DurableFileStorageObserver(FileStorageObserver):
         self.previous: dict[str, Any] = {}
         # held from here (resume) or from the run dir's making to the run's final status
         self.lock: RunDirLock | None = RunDirLock(self.resume_dir) if self.resume_dir else None
+        self.reserve: str | None = hold_reserve(self.resume_dir) if self.resume_dir else None
 
     def _make_run_dir(self, _id: Any) -> None:
         if self.resume_dir is None:
             super()._make_run_dir(_id)
-            self.lock = RunDirLock(self.dir)
+            try:
+                self.reserve = hold_reserve(self.dir)
+                self.lock = RunDirLock(self.dir, key="local_results_path")
+            except ConfigError:  # the disk filled up since the config check: take the empty run dir back
+                for name in (RESERVE, LOCK_FILE):
+                    _remove(os.path.join(self.dir, name))
+                os.rmdir(self.dir)
+                raise
             return
         self.dir = self.resume_dir
         with open(os.path.join(self.dir, "run.json")) as f:
@@ -85,8 +123,12 @@ class DurableFileStorageObserver(FileStorageObserver):
             self.io_error = e
 
     def _final(self, write: Any, *args: Any, **kwargs: Any) -> None:
+        if self.reserve is not None:  # its room is for this write
+            _remove(self.reserve)
+            self.reserve = None
         try:
-            write(*args, **kwargs)
+            if self.run_entry is not None:  # None: the run never started here (its dir could not be made)
+                write(*args, **kwargs)
         except OSError as e:
             self.final_error = e
         finally:
@@ -127,8 +169,7 @@ def write_json(path: str, obj: Any) -> None:
             os.remove(tmp)
         except OSError:
             pass
-        if isinstance(e, OSError) and e.filename == tmp:
-            e.filename = path  # the file the user knows
+        name_the_file(e, tmp, path)
         raise
 
 
