@@ -213,7 +213,8 @@ def test_sigterm_when_run_json_cannot_be_written(fault, tmpfs):
     earlier checkpoints whole; run.json marked where the disk allows, else the line says so."""
     res = tmpfs / "res"
     proc, run = _start_and_wait_for_checkpoints(res, tmpfs.parent)
-    before = {f: os.path.getmtime(os.path.join(run, "models", f, FILE)) for f in os.listdir(os.path.join(run, "models"))}
+    models = os.path.join(run, "models")
+    before = {f: os.path.getmtime(os.path.join(models, f, FILE)) for f in os.listdir(models)}
     if fault == "full":
         _fill(tmpfs, leave=0)
     else:
@@ -227,7 +228,7 @@ def test_sigterm_when_run_json_cannot_be_written(fault, tmpfs):
     else:
         line = _one_line_end(lines, "Read-only file system (EROFS); run stopped, last checkpoint")
         assert line.endswith("; run.json not updated: Read-only file system (EROFS)"), line
-    assert {f: os.path.getmtime(os.path.join(run, "models", f, FILE)) for f in before} == before
+    assert {f: os.path.getmtime(os.path.join(models, f, FILE)) for f in before} == before
     _assert_checkpoints_whole(run)
 
 
