@@ -93,7 +93,7 @@ def prepare(argv: list[str], here: bool = True) -> tuple[str, str, dict[str, Any
     cfg = members[0] if len(members) == 1 else {**members[0], "resume": [m["resume"] for m in members]}
     load_components(cfg.get("plugins") or [])
     for member in members:
-        validate(member, alg_name=alg, here=here, given=flat)
+        validate(member, alg_name=alg, here=here, given=flat, files=layer_paths(alg, env))
     return alg, env, load_layers(alg, env), rest, cfg
 
 
@@ -142,6 +142,8 @@ def make_experiment(alg: str, env: str, layers: dict[str, Any], body: Body = tra
         ended = False  # the body returned: a failed last flush then fails the run
         try:
             result = body(cfg, logger, run_dir)
+            if logger.io_error is not None:  # a TensorBoard write refused after the loop's last flush
+                raise logger.io_error
             ended = True
             return result
         except RunError as e:
@@ -179,6 +181,9 @@ def run_sacred(ex: Experiment, argv: list[str], normalise: Callable[[dict], dict
     except RunError as e:
         print(f"decomarl: error: {e}{final_write_error(ex.observers)}", file=sys.stderr)
         return 1
+    except ConfigError as e:  # the run dir could not be started (the disk filled up since the config check)
+        print(f"decomarl: error: {label}{e}", file=sys.stderr)
+        return 2
     except RunInterrupted as e:
         print(f"decomarl: interrupted: {e}", file=sys.stderr)
         return 128 + e.signum
