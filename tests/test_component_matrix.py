@@ -10,7 +10,7 @@ import pytest
 
 from conftest import QUIET, train_in_process
 
-from decomarl import config_loader as loader
+from decomarl.config import loader
 from decomarl.config.view import FrozenConfig
 from decomarl.errors import ConfigError
 

@@ -278,7 +278,7 @@ def config_copy(tmp_path, monkeypatch):
     """A private copy of src/config that the loader reads, so tests can add tuned layers."""
     import shutil
 
-    from decomarl import config_loader
+    from decomarl.config import loader as config_loader
 
     dst = tmp_path / "config"
     shutil.copytree(config_loader.CONFIG_DIR, dst)

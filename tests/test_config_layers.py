@@ -9,7 +9,7 @@ from typing import Any, Iterator
 
 import pytest
 
-from decomarl import config_loader as loader
+from decomarl.config import loader
 from decomarl.config.loader import ConfigError, available, build_config, layer_paths, merge, read_yaml
 
 

@@ -10,7 +10,7 @@ import sys
 import numpy as np
 import pytest
 
-from decomarl import plot
+from decomarl.studies import plot
 from decomarl.studies.aggregate import iqm, stratified_bootstrap_ci
 
 STEPS = [0, 1000, 2000, 3000]

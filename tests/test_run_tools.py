@@ -6,7 +6,7 @@ import os
 
 import pytest
 
-from decomarl import summarise
+from decomarl.studies import summarise
 
 
 def _run(root, rid: int, seed: int, update: str, steps: list[int], values: list[float], wall_s: int) -> str:

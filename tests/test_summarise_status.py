@@ -7,7 +7,7 @@ import os
 
 import pytest
 
-from decomarl import summarise
+from decomarl.studies import summarise
 
 
 def _run(root, rid: int, status: str, values: list[float], run_extra: dict | None = None) -> str:

@@ -58,7 +58,7 @@ def test_a_binary_recipe_is_one_line(tmp_path):
 
 
 def test_summarise_finds_runs_at_any_depth_as_plot_does(tmp_path, capsys):
-    from decomarl import summarise
+    from decomarl.studies import summarise
     shallow = _run(tmp_path / "sacred" / "pistonball" / "qmix" / "1", 1)
     deep = _run(tmp_path / "sacred" / "pistonball_continuous" / "jad3" / "2", 2)
     assert find_run_dirs([str(tmp_path)]) == [shallow, deep]
