@@ -321,7 +321,8 @@ def test_actor_step_changes_no_critic_or_mixer_weight(actor_update):
     grads = [p.grad.clone() for p in learner.critic_params]
     actor_before = snapshot(mac)
 
-    type(learner).actor_steps([learner], learner.actor_loss(*learner.actor_objective(batch)).unsqueeze(0))
+    learner.actor_weights.grad_step(learner.actor_optimiser, learner.policy_loss(batch)[0], learner.cfg.actor_grad_norm_clip,
+                                    only_these=True)
 
     for m, b in zip(nets, before):
         assert same(m, b)

@@ -13,7 +13,7 @@ import pytest
 import torch
 import torch.nn as nn
 
-from decomarl.learners.flat_params import FlatParameters
+from decomarl.learners.fast import FlatParameters
 
 from test_continuous_maths import build, make_batch
 

@@ -1,8 +1,5 @@
 """Several seeds in one process (``seeds: [...]``).
 
-* The joint update of several actor-critic replicas (one vmapped forward and backward) equals each
-  replica's own update on the same batch, for every actor-critic learner, also when the replicas'
-  policy delays are out of phase.
 * ``seeds=[a, b]`` writes two ordinary run dirs
   whose metrics equal those of the runs ``seed=a`` and ``seed=b`` (updated replica by replica:
   bit for bit; with the joint update: to float tolerance in the first log window).
@@ -16,57 +13,11 @@ import signal
 import time
 
 import pytest
-import torch
 
 from conftest import assert_completed, read_metrics, read_run, run_main, sacred_run_dirs, start_main
 from decomarl.config_loader import ConfigError, build_config
-from decomarl.envs.base import EnvInfo
 from decomarl.main import resumed_group
 from decomarl.utils.run_dir_file import RUN_DIR_FILE, read_run_dirs
-from test_continuous_maths import INFO3, build, flat_state, make_batch
-
-INFO1 = EnvInfo(1, 3, 3, 10, "continuous", 3, (-1.0,) * 3, (1.0,) * 3)  # the single-agent view (TD3)
-LEARNERS = {
-    "jad3_individual": ("jad3", {"actor_update": "individual", "policy_delay": 2}, INFO3),
-    "jad3_joint": ("jad3", {"actor_update": "joint", "critic_clip_per_approximation": True, "policy_delay": 2},
-                   INFO3),
-    "facmac": ("facmac", {}, INFO3),
-    "iql_continuous": ("iql_continuous", {}, INFO3),
-    "maddpg": ("maddpg", {}, INFO3),
-    "td3": ("td3", {"policy_delay": 2}, INFO1),
-}
-
-
-@pytest.mark.parametrize("name", list(LEARNERS))
-def test_joint_update_equals_each_replicas_own_update(name):
-    alg, overrides, info = LEARNERS[name]
-    overrides = {"actor_hidden_dim": 16, "critic_hidden_dim": 16, **overrides}
-    make = lambda seed: build(alg, {**overrides, "seed": seed}, info=info, seed=seed)[2]  # noqa: E731
-    alone, together = [make(1), make(2)], [make(1), make(2)]
-    for lrn in (alone[1], together[1]):  # replica 2 one update ahead: the policy delays are out of phase
-        lrn.train(make_batch(info, B=8, seed=99), 0)
-    cls = type(together[0])
-    for step in range(5):
-        batches = [make_batch(info, B=8, seed=10 * step + k) for k in range(2)]
-        t_envs = [100 * step, 100 * step + 7]
-        expected = [lrn.train(b, t) for lrn, b, t in zip(alone, batches, t_envs)]
-        got = cls.train_replicas(together, batches, t_envs)
-        for exp, out in zip(expected, got):
-            assert exp.keys() == out.keys()
-            for k in exp:
-                assert out[k] == pytest.approx(exp[k], rel=1e-4, abs=1e-6), (step, k)
-    for a, b in zip(alone, together):
-        for x, y in zip(flat_state(a), flat_state(b)):
-            torch.testing.assert_close(y, x, rtol=1e-4, atol=1e-5)
-    assert not torch.allclose(flat_state(together[0])[0], flat_state(together[1])[0])  # two different replicas
-
-
-def test_joint_update_with_one_replica_is_the_plain_update():
-    a, b = (build("jad3", {"seed": 3}, seed=3)[2] for _ in range(2))
-    batch = make_batch(seed=4)
-    assert a.train(batch, 50) == type(b).train_replicas([b], [batch], [50])[0]
-    for x, y in zip(flat_state(a), flat_state(b)):
-        assert torch.equal(x, y)
 
 
 # ------------------------------------------------------------------------------ through src/main.py

@@ -3,20 +3,16 @@
 ``n_approx`` complete critic+mixer approximations are kept (JAD3/TD3: 2). The critic computes
 every approximation of every Q_a in one batched forward, ``(B, n_approx, N)``, and the mixer
 mixes every approximation with its own weights in one batched forward, ``(B, n_approx)``.
-The actor's and the critic's (+mixer's) parameters, and their targets', each live in one flat
-buffer (``FlatParameters``), so Adam, the clip and the Polyak update are one op apiece.
 
-A learner's ``train()`` calls two losses, each a pure function of tensors: ``critic_loss(batch,
-...)`` -> (loss, Q taken) and ``policy_loss(batch)`` -> (actor loss, pre-tanh z). With
-``compile: true`` each runs as one ``torch.compile`` graph, forward and backward (fused
-element-wise work, far fewer ops: docs/performance.md). Random draws and anything that changes
-between calls as a Python number (σ_target,t) stay outside them and come in as tensors.
+A learner defines two losses, each a pure function of tensors: ``critic_loss(batch, ...)`` ->
+(loss, Q taken) and ``actor_objective(batch)`` -> (J, pre-tanh z); ``train()`` takes a gradient
+step on each and updates the targets. How the steps are made fast (one flat buffer per network
+group, ``torch.compile`` with ``compile: true``) is in ``fast/``, below the maths.
 """
 from __future__ import annotations
 
 import copy
-import functools
-from typing import Any, Callable, Sequence
+from typing import Any
 
 import torch
 import torch.nn as nn
@@ -24,37 +20,15 @@ import torch.nn as nn
 from ..components.transition_buffer import TransitionBatch
 from ..controllers.continuous import add_agent_id
 from ..envs.base import EnvInfo
-from ..errors import RunError
 from ..modules.grouping import AgentGroups
 from ..registry import critics, mixers
 from ..utils.device import device_of
-from .flat_params import FlatParameters
-from .replicated import joint_backward, joint_call
+from .fast import FlatParameters, compiled
 from .targets import adam
 
 # |tanh z| > 0.999 (tanh'(z) < 0.002): an action this close to the Box edge barely moves under
 # the actor's gradient; at |z| > 9 tanh(z) rounds to ±1 in float32 and the gradient is exactly 0
 SATURATED_Z = float(torch.atanh(torch.tensor(0.999)))
-
-
-def compiled(loss: Callable) -> Callable:
-    """``loss`` as one graph, forward and backward: no graph breaks allowed (``fullgraph``) and
-    the batch size fixed (``dynamic=False``). A failure to compile (no C++ compiler, a graph
-    break in a plugin's loss) is one line naming the loss and the key that turns compiling off."""
-    graph = torch.compile(loss, fullgraph=True, dynamic=False)
-
-    @functools.wraps(loss)
-    def run(*args: Any) -> Any:
-        try:
-            return graph(*args)
-        except torch._dynamo.exc.TorchDynamoException as e:
-            inner = getattr(e, "inner_exception", e)  # a backend failure wraps the compiler's error
-            first = (str(inner).strip().splitlines() or [type(inner).__name__])[0]
-            raise RunError(f"compile: torch.compile of {loss.__qualname__} failed ({first}); "
-                               f"run with compile=False to train with eager losses") from e
-
-    run.graph = graph
-    return run
 
 
 def adam_epsilon(cfg: Any, network: str) -> float:
@@ -157,60 +131,23 @@ class ActorCriticLearner:
         return self.actor_loss(objective, z), z
 
     def train(self, batch: TransitionBatch, t_env: int) -> dict[str, float]:
-        """One update: ``train_replicas`` with this learner alone."""
-        return self.train_replicas([self], [batch], [t_env])[0]
-
-    @classmethod
-    def train_replicas(cls, learners: Sequence[ActorCriticLearner], batches: Sequence[TransitionBatch],
-                       t_envs: Sequence[int]) -> list[dict[str, float]]:
-        """One critic step on the learner's critic loss, one actor step on its actor objective,
-        then the Polyak update (FACMAC eq. 46–47, MADDPG eq. 44–45), for each replica (one per
-        seed); the replicas' losses are one computation (``replicated``)."""
-        critic_loss, q = cls.joint(learners, "critic_loss", [(b,) for b in batches])
-        critic_norm = cls.critic_steps(learners, critic_loss)
-        actor_loss, z = cls.joint(learners, "policy_loss", [(b,) for b in batches])
-        actor_norm = cls.actor_steps(learners, actor_loss)
-        for learner in learners:
-            learner.update_targets()
-            learner.n_updates += 1
-        return [{"critic_loss": critic_loss[k].item(), "actor_loss": actor_loss[k].item(),
-                 "q_taken_mean": q[k].mean().item(), "critic_grad_norm": critic_norm[k],
-                 "actor_grad_norm": actor_norm[k], "actor_saturated": saturated_fraction(z[k])}
-                for k in range(len(learners))]
-
-    # --- the replicas' joint losses and their steps ----------------------------------------------
-    @staticmethod
-    def joint(learners: Sequence[ActorCriticLearner], loss: str, args: Sequence[Sequence[Any]]) -> tuple:
-        """``loss(*args[k])`` of every replica k, outputs stacked on a leading replica axis."""
-        return joint_call(learners, loss, args, lambda learner: learner.loss_modules())
-
-    def loss_modules(self) -> dict[str, nn.Module]:
-        """The networks the losses read, by name (the same names in every replica)."""
-        return {k: m for k, m in self._modules().items() if isinstance(m, nn.Module)}
-
-    @staticmethod
-    def critic_steps(learners: Sequence[ActorCriticLearner], loss: torch.Tensor) -> list[float]:
-        joint_backward(loss, [learner.critic_weights for learner in learners])
-        return [learner.critic_step() for learner in learners]
-
-    @staticmethod
-    def actor_steps(learners: Sequence[ActorCriticLearner], loss: torch.Tensor) -> list[float]:
-        """Gradients flow into the actor parameters only; no critic or mixer weight changes."""
-        joint_backward(loss, [learner.actor_weights for learner in learners], only_these=True)
-        return [learner.actor_step() for learner in learners]
-
-    def critic_step(self) -> float:
-        """Clip the critic (+mixer) gradient and step its optimiser; the pre-clip norm."""
-        return self.critic_weights.clip_and_step(self.critic_optimiser, self.cfg.critic_grad_norm_clip)
-
-    def actor_step(self) -> float:
-        return self.actor_weights.clip_and_step(self.actor_optimiser, self.cfg.actor_grad_norm_clip)
+        """One update (FACMAC eq. 46–47, MADDPG eq. 44–45, continuous IQL): a critic step, an
+        actor step through the updated critic, then the Polyak update of every target."""
+        critic_loss, q = self.critic_loss(batch)  # eq. 46 (MADDPG: eq. 44)
+        critic_norm = self.critic_weights.grad_step(self.critic_optimiser, critic_loss, self.cfg.critic_grad_norm_clip)
+        actor_loss, z = self.policy_loss(batch)  # eq. 47 (MADDPG: eq. 45)
+        actor_norm = self.actor_weights.grad_step(self.actor_optimiser, actor_loss, self.cfg.actor_grad_norm_clip,
+                                                  only_these=True)  # no critic or mixer gradient changes
+        self.update_targets()
+        self.n_updates += 1
+        return {"critic_loss": critic_loss.item(), "actor_loss": actor_loss.item(), "q_taken_mean": q.mean().item(),
+                "critic_grad_norm": critic_norm, "actor_grad_norm": actor_norm,
+                "actor_saturated": saturated_fraction(z)}
 
     def update_targets(self) -> None:
         """Polyak: target ← (1 − τ)·target + τ·online, for actors, critics and mixers."""
-        tau = self.cfg.target_tau
-        self.target_actor_weights.lerp_towards(self.actor_weights, tau)
-        self.target_critic_weights.lerp_towards(self.critic_weights, tau)
+        self.target_actor_weights.lerp_towards(self.actor_weights, self.cfg.target_tau)
+        self.target_critic_weights.lerp_towards(self.critic_weights, self.cfg.target_tau)
 
     # --- checkpoints -------------------------------------------------------------------------
     def _modules(self) -> dict[str, Any]:

@@ -10,7 +10,7 @@ min_j Q_tot_j(τ, π(τ), s) (``joint``); ``actor_min: false`` uses approximatio
 """
 from __future__ import annotations
 
-from typing import Any, Mapping, Sequence
+from typing import Any, Mapping
 
 import torch
 import torch.nn.functional as F
@@ -89,10 +89,6 @@ class JAD3Learner(ActorCriticLearner):
             q = self.mix(self.mixer, q, batch.state)  # (B, 2)
         return (q.min(dim=1).values if self.cfg.actor_min else q[:, 0]), z
 
-    def critic_step(self) -> float:
-        return self.critic_weights.clip_and_step(self.critic_optimiser, self.cfg.critic_grad_norm_clip,
-                                                 parts=self.critic_parts)
-
     def actor_update_due(self) -> bool:
         """After critic update k (1, 2, ...): the actor and targets update at k = d, 2d, ... or, with
         ``policy_delay_first``, at k = 1, d + 1, 2d + 1, ... (the thesis's code: the first update
@@ -100,33 +96,25 @@ class JAD3Learner(ActorCriticLearner):
         k = self.n_critic_updates - 1 if self.cfg.policy_delay_first else self.n_critic_updates
         return k % int(self.cfg.policy_delay) == 0
 
-    @classmethod
-    def train_replicas(cls, learners: Sequence[JAD3Learner], batches: Sequence[TransitionBatch],
-                       t_envs: Sequence[int]) -> list[dict[str, float]]:
-        """For each replica (one per seed) a critic step; every ``policy_delay``-th one also an
-        actor step and the target update. The actor stats come with the updates that stepped the
-        actor only (a log window averages each stat over the updates that have it)."""
-        sigma_target = [lrn.target_sigma_now(t) for lrn, t in zip(learners, t_envs)]
-        xi = [lrn.target_noise(b, t) for lrn, b, t in zip(learners, batches, t_envs)]
-        critic_loss, q = cls.joint(learners, "critic_loss", list(zip(batches, xi)))  # eq. 53
-        critic_norm = cls.critic_steps(learners, critic_loss)
-        stats = []
-        for k, lrn in enumerate(learners):
-            lrn.n_critic_updates += 1
-            stats.append({"critic_loss": critic_loss[k].item(), "q_taken_mean": q[k].mean().item(),
-                          "critic_grad_norm": critic_norm[k], "target_sigma": sigma_target[k]})
-
-        due = [k for k, lrn in enumerate(learners) if lrn.actor_update_due()]  # delayed actor and target updates
-        if due:
-            actors = [learners[k] for k in due]
-            actor_loss, z = cls.joint(actors, "policy_loss", [(batches[k],) for k in due])  # eq. 54
-            actor_norm = cls.actor_steps(actors, actor_loss)
-            for j, k in enumerate(due):
-                stats[k].update(actor_loss=actor_loss[j].item(), actor_grad_norm=actor_norm[j],
-                                actor_saturated=saturated_fraction(z[j]))
-                learners[k].update_targets()
-        for lrn in learners:
-            lrn.n_updates += 1
+    def train(self, batch: TransitionBatch, t_env: int) -> dict[str, float]:
+        """A critic step; every ``policy_delay``-th one also an actor step and the Polyak update.
+        The actor stats come with the updates that stepped the actor only."""
+        sigma = self.target_sigma_now(t_env)
+        xi = target_policy_noise(batch.actions, sigma, self.cfg.target_noise_clip, self.generator)
+        critic_loss, q = self.critic_loss(batch, xi)  # eq. 53, ξ ~ clip(N(0, σ_target,t), −c, c)
+        critic_norm = self.critic_weights.grad_step(self.critic_optimiser, critic_loss, self.cfg.critic_grad_norm_clip,
+                                                    parts=self.critic_parts)
+        self.n_critic_updates += 1
+        stats = {"critic_loss": critic_loss.item(), "q_taken_mean": q.mean().item(),
+                 "critic_grad_norm": critic_norm, "target_sigma": sigma}
+        if self.actor_update_due():  # the delayed actor and target updates
+            actor_loss, z = self.policy_loss(batch)  # eq. 54
+            actor_norm = self.actor_weights.grad_step(self.actor_optimiser, actor_loss, self.cfg.actor_grad_norm_clip,
+                                                      only_these=True)
+            self.update_targets()
+            stats.update(actor_loss=actor_loss.item(), actor_grad_norm=actor_norm,
+                         actor_saturated=saturated_fraction(z))
+        self.n_updates += 1
         return stats
 
     def state_dict(self) -> dict:

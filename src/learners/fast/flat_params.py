@@ -53,10 +53,6 @@ class FlatParameters:
         clip each part's gradient norm on its own."""
         self.zero_grad()
         loss.backward(inputs=self.leaves if only_these else None)
-        return self.clip_and_step(optimiser, clip, parts)
-
-    def clip_and_step(self, optimiser: torch.optim.Optimizer, clip: float, parts: torch.Tensor | None = None) -> float:
-        """The second half of ``grad_step``, on gradients already in ``flat.grad``."""
         norm = self.clip_grad_norm_(clip) if parts is None else self.clip_grad_norm_per_part_(clip, parts)
         optimiser.step()
         return float(norm)
