@@ -99,14 +99,13 @@ class JAD3Learner(ActorCriticLearner):
     def train(self, batch: TransitionBatch, t_env: int) -> dict[str, float]:
         """A critic step; every ``policy_delay``-th one also an actor step and the Polyak update.
         The actor stats come with the updates that stepped the actor only."""
-        sigma = self.target_sigma_now(t_env)
-        xi = target_policy_noise(batch.actions, sigma, self.cfg.target_noise_clip, self.generator)
-        critic_loss, q = self.critic_loss(batch, xi)  # eq. 53, ξ ~ clip(N(0, σ_target,t), −c, c)
+        xi = self.target_noise(batch, t_env)  # ξ ~ clip(N(0, σ_target,t), −c, c)
+        critic_loss, q = self.critic_loss(batch, xi)  # eq. 53
         critic_norm = self.critic_weights.grad_step(self.critic_optimiser, critic_loss, self.cfg.critic_grad_norm_clip,
                                                     parts=self.critic_parts)
-        self.n_critic_updates += 1
         stats = {"critic_loss": critic_loss.item(), "q_taken_mean": q.mean().item(),
-                 "critic_grad_norm": critic_norm, "target_sigma": sigma}
+                 "critic_grad_norm": critic_norm, "target_sigma": self.target_sigma_now(t_env)}
+        self.n_critic_updates += 1
         if self.actor_update_due():  # the delayed actor and target updates
             actor_loss, z = self.policy_loss(batch)  # eq. 54
             actor_norm = self.actor_weights.grad_step(self.actor_optimiser, actor_loss, self.cfg.actor_grad_norm_clip,
