@@ -91,9 +91,10 @@ class TableCritic(nn.Module):
         self.table, self.coef = table, coef if coef is not None else torch.zeros(table.shape[1:])
         self.calls: list[tuple[torch.Tensor, torch.Tensor]] = []
 
-    def forward(self, obs, actions):
+    def forward(self, obs, actions, copies=None):
         self.calls.append((obs.detach().clone(), actions.detach().clone()))
-        return self.table + self.coef * actions[..., 0].unsqueeze(-2)
+        q = self.table + self.coef * actions[..., 0].unsqueeze(-2)
+        return q if copies is None else q[:, :copies]
 
 
 class WeightedSumMixer(nn.Module):
@@ -309,6 +310,21 @@ def test_actor_objective_uses_min_over_approximations(actor_update, actor_min):
     obs_in, act_in = learner.critic.calls[-1]
     torch.testing.assert_close(obs_in, batch.obs)
     torch.testing.assert_close(act_in[..., 0], pi)
+
+
+@pytest.mark.parametrize("groups", ["shared", "individual", [[0], [1, 2]]], ids=["shared", "individual", "uneven"])
+def test_critic_first_approximation_alone_equals_it_in_the_full_forward(groups):
+    """``copies=1`` (the TD3-style actor objective reads Q_1 alone) computes exactly the first
+    approximation of the full forward, values and the gradient it sends the actions."""
+    torch.manual_seed(0)
+    critic = AgentCritic(5, 2, AgentGroups(groups, 3), hidden_dim=8, copies=2)
+    obs, u = torch.randn(16, 3, 5), torch.randn(16, 3, 2, requires_grad=True)
+    full = critic(obs, u)
+    (g_full,) = torch.autograd.grad(full[:, 0].sum(), u)
+    first = critic(obs, u, copies=1)
+    (g_first,) = torch.autograd.grad(first[:, 0].sum(), u)
+    assert first.shape == (16, 1, 3)
+    assert torch.equal(first[:, 0], full[:, 0]) and torch.equal(g_first, g_full)
 
 
 @pytest.mark.parametrize("actor_update", ["individual", "joint"])

@@ -87,9 +87,11 @@ class ActorCriticLearner:
         return critic, mixer
 
     # --- building blocks -----------------------------------------------------------------
-    def q_agents(self, critic: nn.Module, obs: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
-        """Q_a(o_a, u_a) of every approximation: ``(B, n_approx, N)``."""
-        return critic(add_agent_id(obs, self.info.n_agents) if self.cfg.obs_agent_id else obs, actions)
+    def q_agents(self, critic: nn.Module, obs: torch.Tensor, actions: torch.Tensor,
+                 copies: int | None = None) -> torch.Tensor:
+        """Q_a(o_a, u_a) of every approximation, ``(B, n_approx, N)``, or of the first ``copies``."""
+        obs = add_agent_id(obs, self.info.n_agents) if self.cfg.obs_agent_id else obs
+        return critic(obs, actions) if copies is None else critic(obs, actions, copies=copies)
 
     def mix(self, mixer: nn.Module | None, q_agents: torch.Tensor, state: torch.Tensor) -> torch.Tensor:
         """Q_tot of every approximation ``(B, n_approx)``; without a mixer the Q_a stay ``(B, n_approx, N)``."""

@@ -84,8 +84,10 @@ class JAD3Learner(ActorCriticLearner):
         """eq. 54: min over approximations of Q_a (individual) or Q_tot (joint) at π(τ); and the
         policy's pre-tanh output."""
         pi, z = self.mac.policy(batch.obs)
-        q = self.q_agents(self.critic, batch.obs, pi)  # (B, 2, N)
-        if self.cfg.actor_update == "joint":
+        joint = self.cfg.actor_update == "joint"
+        # Q_a of both approximations (B, 2, N); of approximation 1 alone where only it is read
+        q = self.q_agents(self.critic, batch.obs, pi, None if self.cfg.actor_min or joint else 1)
+        if joint:
             q = self.mix(self.mixer, q, batch.state)  # (B, 2)
         return (q.min(dim=1).values if self.cfg.actor_min else q[:, 0]), z
 

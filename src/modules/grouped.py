@@ -33,7 +33,8 @@ class GroupedLinear(nn.Module):
     (``from_layout``); ``grouped_mlp`` chains layers that way. When the groups are contiguous
     blocks of agents of one size (shared copies, individual), the layout is ``(G, M·k, in)`` and
     the weights are used as they are; otherwise it is ``(n_agents, M, in)`` with each agent
-    gathering its group's weights.
+    gathering its group's weights. An input of fewer agents than the groups cover is read as
+    the first ones (a critic's first approximations, ``AgentCritic(copies=...)``).
     """
 
     def __init__(self, in_features: int, out_features: int, groups: AgentGroups, bias: bool = True) -> None:
@@ -53,24 +54,31 @@ class GroupedLinear(nn.Module):
         """``(..., n_agents, f)`` -> the batched layout of ``forward_laid_out``."""
         n, f = x.shape[-2:]
         if self.block:
-            return x.reshape(-1, self.n_groups, self.block, f).transpose(0, 1).reshape(self.n_groups, -1, f)
+            g = n // self.block
+            return x.reshape(-1, g, self.block, f).transpose(0, 1).reshape(g, -1, f)
         return x.reshape(-1, n, f).transpose(0, 1)
 
     def from_layout(self, y: torch.Tensor, lead: torch.Size) -> torch.Tensor:
         """The inverse of ``to_layout``; ``lead`` is the input's shape before the agent axis."""
         f = y.shape[-1]
         if self.block:
-            y = y.reshape(self.n_groups, -1, self.block, f).transpose(0, 1)
+            n = y.shape[0] * self.block
+            y = y.reshape(y.shape[0], -1, self.block, f).transpose(0, 1)
         else:
+            n = y.shape[0]
             y = y.transpose(0, 1)
-        return y.reshape(*lead, self.group_index.numel(), f)
+        return y.reshape(*lead, n, f)
 
     def forward_laid_out(self, x: torch.Tensor) -> torch.Tensor:
-        w = self.weight if self.block else self.weight[self.group_index]
-        if self.bias is None:
-            return torch.bmm(x, w)
-        b = self.bias if self.block else self.bias[self.group_index]
-        return torch.baddbmm(b.unsqueeze(1), x, w)
+        rows = x.shape[0]  # groups (block layout) or agents; fewer than all: the first ones
+        if self.block:
+            w = self.weight if rows == self.n_groups else self.weight[:rows]
+            b = self.bias if self.bias is None or rows == self.n_groups else self.bias[:rows]
+        else:
+            index = self.group_index if rows == self.group_index.numel() else self.group_index[:rows]
+            w = self.weight[index]
+            b = None if self.bias is None else self.bias[index]
+        return torch.bmm(x, w) if b is None else torch.baddbmm(b.unsqueeze(1), x, w)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         return grouped_mlp([self], x)

@@ -13,7 +13,8 @@ from ..grouping import AgentGroups
 class AgentCritic(nn.Module):
     """``copies`` independent approximations of every Q_a, all computed in one batched forward.
 
-    ``forward(obs (..., N, O), actions (..., N, A))`` -> ``(..., copies, N)``.
+    ``forward(obs (..., N, O), actions (..., N, A))`` -> ``(..., copies, N)``; ``copies=c``
+    computes the first c approximations alone, ``(..., c, N)``.
     """
 
     def __init__(self, obs_dim: int, action_dim: int, groups: AgentGroups, hidden_dim: int = 64,
@@ -25,10 +26,11 @@ class AgentCritic(nn.Module):
         self.fc2 = GroupedLinear(hidden_dim, hidden_dim, virtual)
         self.fc3 = GroupedLinear(hidden_dim, 1, virtual)
 
-    def forward(self, obs: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
+    def forward(self, obs: torch.Tensor, actions: torch.Tensor, copies: int | None = None) -> torch.Tensor:
+        copies = self.copies if copies is None else copies
         x = torch.cat([obs, actions], dim=-1)
-        if self.copies > 1:  # (..., copies·N, in), copy-major; expand + reshape is one copy (repeat is slower)
-            x = x.unsqueeze(-3).expand(*x.shape[:-2], self.copies, *x.shape[-2:]).reshape(
-                *x.shape[:-2], self.copies * x.shape[-2], x.shape[-1])
+        if copies > 1:  # (..., copies·N, in), copy-major; expand + reshape is one copy (repeat is slower)
+            x = x.unsqueeze(-3).expand(*x.shape[:-2], copies, *x.shape[-2:]).reshape(
+                *x.shape[:-2], copies * x.shape[-2], x.shape[-1])
         q = grouped_mlp([self.fc1, self.fc2, self.fc3], x)
-        return q.reshape(*obs.shape[:-2], self.copies, self.n_agents)
+        return q.reshape(*obs.shape[:-2], copies, self.n_agents)
