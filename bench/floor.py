@@ -11,6 +11,9 @@ is:
   inside a compiled graph) (matrix products, batched matrix products, convolutions and attention; element-wise work and
   the optimiser are not counted: they are a small share at these sizes, and the floor is a lower
   bound);
+* counted: the aten ops one update dispatches on that eager twin (a ``TorchDispatchMode``
+  counter, views included, averaged over the same cycle): the per-op overhead that small
+  networks pay, a number that does not depend on how loaded the machine is;
 * timed: the median wall-clock and process-CPU ms over ``--reps`` updates after ``--warm`` ones
   (the config's ``compile`` setting, one torch thread unless ``--threads``);
 * compared with the floor: FLOPs / the machine's matrix-product rate, measured here first with
@@ -18,7 +21,9 @@ is:
   several repeats.
 
     python bench/floor.py [--cases qmix iql transf_qmix td3 jad3_pistonball jad3_swimmer_10x2]
-                          [--reps 20] [--warm 5] [--threads 1] [--markdown]
+                          [--reps 20] [--warm 5] [--threads 1] [--markdown] [--no-timing]
+
+``--no-timing``: the counts alone (GFLOP and aten ops), which a busy machine does not change.
 
 A case is ``name: (alg, env-config, overrides)`` in ``CASES``; the overrides fix what the bench
 needs (no checkpoints, no TensorBoard) and nothing of the method's maths.
@@ -33,6 +38,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import torch
+from torch.utils._python_dispatch import TorchDispatchMode
 from torch.utils.flop_counter import FlopCounterMode
 
 QUIET = {"use_tensorboard": False, "use_tqdm": False, "save_model": False, "seed": 0}
@@ -54,6 +60,7 @@ class Row:
     what: str
     batch: str
     gflop: float
+    ops: float
     wall_ms: float
     cpu_ms: float
     floor_ms: float
@@ -61,6 +68,18 @@ class Row:
     @property
     def ratio(self) -> float:
         return self.wall_ms / self.floor_ms
+
+
+class OpCounter(TorchDispatchMode):
+    """Counts the aten ops dispatched inside it (``n``)."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.n = 0
+
+    def __torch_dispatch__(self, func: Any, types: Any, args: tuple = (), kwargs: dict | None = None) -> Any:
+        self.n += 1
+        return func(*args, **(kwargs or {}))
 
 
 def build(alg: str, env: str, overrides: dict[str, Any], threads: int) -> Any:
@@ -99,13 +118,16 @@ def batch_text(exp: Any, batch: Any) -> str:
     return f"{size} episodes x {max_t} steps" if max_t is not None else f"{size} transitions"
 
 
-def count_flops(exp: Any, batches: list[Any]) -> float:
-    """FLOPs of one update, averaged over ``batches`` consecutive updates (one ``policy_delay``
-    cycle: the critic every update, the actor on one of them)."""
-    with FlopCounterMode(display=False) as counter:
+def count_update(exp: Any, batches: list[Any]) -> tuple[float, float]:
+    """FLOPs and aten ops of one update, averaged over ``batches`` consecutive updates (one
+    ``policy_delay`` cycle: the critic every update, the actor on one of them), after one
+    uncounted cycle (the optimisers' first step builds their state)."""
+    for batch in batches:
+        exp.learner.train(batch, exp.runner.t_env)
+    with FlopCounterMode(display=False) as flops, OpCounter() as ops:
         for batch in batches:
             exp.learner.train(batch, exp.runner.t_env)
-    return counter.get_total_flops() / len(batches)
+    return flops.get_total_flops() / len(batches), ops.n / len(batches)
 
 
 def time_updates(exp: Any, batches: list[Any], warm: int) -> tuple[float, float]:
@@ -140,15 +162,17 @@ def measure(name: str, reps: int, warm: int, threads: int, peak: float) -> Row:
         fill(eager)
         size, cycle = int(eager.cfg.batch_size), int(eager.cfg.get("policy_delay") or 1)
         batches = [eager.buffer.sample(size) for _ in range(cycle)]
-        flops, batch = count_flops(eager, batches), batch_text(eager, batches[0])
+        (flops, ops), batch = count_update(eager, batches), batch_text(eager, batches[0])
     finally:
         eager.close()
+    if not reps:
+        return Row(name, what, batch, flops / 1e9, ops, float("nan"), float("nan"), 1e3 * flops / peak)
     exp = build(alg, env, overrides, threads)
     try:
         fill(exp)
         size = int(exp.cfg.batch_size)
         wall, cpu = time_updates(exp, [exp.buffer.sample(size) for _ in range(warm + reps)], warm)
-        return Row(name, what, batch, flops / 1e9, wall, cpu, 1e3 * flops / peak)
+        return Row(name, what, batch, flops / 1e9, ops, wall, cpu, 1e3 * flops / peak)
     finally:
         exp.close()
 
@@ -161,13 +185,15 @@ def main() -> None:
     ap.add_argument("--threads", type=int, default=1, help="torch threads")
     ap.add_argument("--peak-size", type=int, default=256, help="operand size of the matrix-product rate")
     ap.add_argument("--markdown", action="store_true", help="print a Markdown table")
+    ap.add_argument("--no-timing", action="store_true", help="count FLOPs and aten ops only")
     args = ap.parse_args()
     torch.set_num_threads(args.threads)
-    peak = matmul_rate(args.peak_size)
-    print(f"matrix-product rate: {peak / 1e9:.1f} GFLOP/s (float32, {args.peak_size}^3, {args.threads} thread(s))")
-    rows = [measure(c, args.reps, args.warm, args.threads, peak) for c in args.cases]
-    head = ["case", "update", "batch", "GFLOP", "floor ms", "wall ms", "CPU ms", "wall / floor"]
-    cells = [[r.case, r.what, r.batch, f"{r.gflop:.3f}", f"{r.floor_ms:.2f}", f"{r.wall_ms:.2f}",
+    peak = float("nan") if args.no_timing else matmul_rate(args.peak_size)
+    if not args.no_timing:
+        print(f"matrix-product rate: {peak / 1e9:.1f} GFLOP/s (float32, {args.peak_size}^3, {args.threads} thread(s))")
+    rows = [measure(c, 0 if args.no_timing else args.reps, args.warm, args.threads, peak) for c in args.cases]
+    head = ["case", "update", "batch", "GFLOP", "aten ops", "floor ms", "wall ms", "CPU ms", "wall / floor"]
+    cells = [[r.case, r.what, r.batch, f"{r.gflop:.3f}", f"{r.ops:.0f}", f"{r.floor_ms:.2f}", f"{r.wall_ms:.2f}",
               f"{r.cpu_ms:.2f}", f"{r.ratio:.1f}x"] for r in rows]
     if args.markdown:
         print("| " + " | ".join(head) + " |")
