@@ -327,6 +327,19 @@ def test_critic_first_approximation_alone_equals_it_in_the_full_forward(groups):
     assert torch.equal(first[:, 0], full[:, 0]) and torch.equal(g_first, g_full)
 
 
+@pytest.mark.parametrize("copies, layers", [(1, 1), (2, 2)])
+def test_qmix_hypernetworks_in_one_product_equal_each_network_alone(copies, layers):
+    """The four hypernetworks' first layers run as one product: W1, W2, b1, b2 equal each
+    ``_Hypernet`` run alone on the states (float64)."""
+    torch.manual_seed(0)
+    mixer = QMixer(4, 6, mixing_embed_dim=8, hypernet_layers=layers, hypernet_embed=16, copies=copies).double()
+    s = torch.randn(copies, 10, 6, dtype=torch.float64)
+    got = mixer.hypernetworks(s)
+    want = [mixer.hyper_w1(s), mixer.hyper_w2(s), mixer.hyper_b1(s), mixer.hyper_b2(s)]
+    for g, w in zip(got, want):
+        torch.testing.assert_close(g, w, rtol=1e-13, atol=1e-13)
+
+
 @pytest.mark.parametrize("actor_update", ["individual", "joint"])
 def test_actor_step_changes_no_critic_or_mixer_weight(actor_update):
     cfg, mac, learner = build("jad3", {"actor_update": actor_update})

@@ -3,7 +3,8 @@
 Q_tot = W2ᵀ · elu(W1ᵀ · Q + b1) + b2, with W1, W2 = |hyper(s)| so that ∂Q_tot/∂Q_a ≥ 0 (eq. 42).
 ``monotonic=False`` drops the abs, as FACMAC allows. ``copies`` independent mixers (JAD3's two
 approximations) run as one batched computation: every hypernetwork layer is a grouped layer
-with one weight set per copy.
+with one weight set per copy. The four hypernetworks' first layers all read the state, so they
+run as one product on their weights side by side.
 """
 from __future__ import annotations
 
@@ -30,6 +31,10 @@ class _Hypernet(nn.Module):
         """``(K, M, S)`` (copy-major) -> ``(K, M, out)``."""
         return laid_out_mlp(self.layers, s)
 
+    def after_first(self, h: torch.Tensor) -> torch.Tensor:
+        """The layers after the first, on the first layer's output ``h``."""
+        return h if len(self.layers) == 1 else laid_out_mlp(self.layers[1:], F.relu(h))
+
 
 @mixers.register("qmix")
 class QMixer(nn.Module):
@@ -45,6 +50,16 @@ class QMixer(nn.Module):
         self.hyper_w2 = _Hypernet(state_dim, mixing_embed_dim, hypernet_layers, hypernet_embed, per_copy)
         self.hyper_b1 = _Hypernet(state_dim, mixing_embed_dim, 1, 0, per_copy)
         self.hyper_b2 = _Hypernet(state_dim, 1, 2, mixing_embed_dim, per_copy)
+        self.hypernets = (self.hyper_w1, self.hyper_w2, self.hyper_b1, self.hyper_b2)
+
+    def hypernetworks(self, s: torch.Tensor) -> list[torch.Tensor]:
+        """W1, W2, b1, b2 from the states ``(K, M, S)``, each ``(K, M, out)``: the four first
+        layers as one ``baddbmm``, then each network's own layers."""
+        first = [h.layers[0] for h in self.hypernets]
+        weight = torch.cat([f.weight for f in first], dim=-1)
+        bias = torch.cat([f.bias for f in first], dim=-1)
+        parts = torch.baddbmm(bias.unsqueeze(1), s, weight).split([f.out_features for f in first], dim=-1)
+        return [h.after_first(part) for h, part in zip(self.hypernets, parts)]
 
     def forward(self, agent_qs: torch.Tensor, states: torch.Tensor) -> torch.Tensor:
         K, N, E = self.copies, self.n_agents, self.embed_dim
@@ -52,10 +67,10 @@ class QMixer(nn.Module):
         lead = qs.shape[:-2]
         s = states.reshape(1, -1, states.shape[-1]).expand(K, -1, -1)  # (K, M, S): copy-major throughout
         q = qs.reshape(-1, K, N).transpose(0, 1).reshape(-1, 1, N)  # (K·M, 1, N)
-        w1 = self.hyper_w1(s).view(-1, N, E)  # (K·M, N, E)
-        w2 = self.hyper_w2(s).view(-1, E, 1)
+        w1, w2, b1, b2 = self.hypernetworks(s)
+        w1, w2 = w1.reshape(-1, N, E), w2.reshape(-1, E, 1)  # (K·M, N, E), (K·M, E, 1)
         if self.monotonic:
             w1, w2 = w1.abs(), w2.abs()
-        hidden = F.elu(torch.bmm(q, w1) + self.hyper_b1(s).view(-1, 1, E))
-        q_tot = torch.bmm(hidden, w2).view(K, -1) + self.hyper_b2(s).view(K, -1)  # (K, M)
+        hidden = F.elu(torch.bmm(q, w1) + b1.reshape(-1, 1, E))
+        q_tot = torch.bmm(hidden, w2).view(K, -1) + b2.reshape(K, -1)  # (K, M)
         return q_tot.t().reshape(*lead, K)
