@@ -91,9 +91,10 @@ class TableCritic(nn.Module):
         self.table, self.coef = table, coef if coef is not None else torch.zeros(table.shape[1:])
         self.calls: list[tuple[torch.Tensor, torch.Tensor]] = []
 
-    def forward(self, obs, actions):
+    def forward(self, obs, actions, copies=None):
         self.calls.append((obs.detach().clone(), actions.detach().clone()))
-        return self.table + self.coef * actions[..., 0].unsqueeze(-2)
+        q = self.table + self.coef * actions[..., 0].unsqueeze(-2)
+        return q if copies is None else q[:, :copies]
 
 
 class WeightedSumMixer(nn.Module):
@@ -311,6 +312,34 @@ def test_actor_objective_uses_min_over_approximations(actor_update, actor_min):
     torch.testing.assert_close(act_in[..., 0], pi)
 
 
+@pytest.mark.parametrize("groups", ["shared", "individual", [[0], [1, 2]]], ids=["shared", "individual", "uneven"])
+def test_critic_first_approximation_alone_equals_it_in_the_full_forward(groups):
+    """``copies=1`` (the TD3-style actor objective reads Q_1 alone) computes exactly the first
+    approximation of the full forward, values and the gradient it sends the actions."""
+    torch.manual_seed(0)
+    critic = AgentCritic(5, 2, AgentGroups(groups, 3), hidden_dim=8, copies=2)
+    obs, u = torch.randn(16, 3, 5), torch.randn(16, 3, 2, requires_grad=True)
+    full = critic(obs, u)
+    (g_full,) = torch.autograd.grad(full[:, 0].sum(), u)
+    first = critic(obs, u, copies=1)
+    (g_first,) = torch.autograd.grad(first[:, 0].sum(), u)
+    assert first.shape == (16, 1, 3)
+    assert torch.equal(first[:, 0], full[:, 0]) and torch.equal(g_first, g_full)
+
+
+@pytest.mark.parametrize("copies, layers", [(1, 1), (2, 2)])
+def test_qmix_hypernetworks_in_one_product_equal_each_network_alone(copies, layers):
+    """The four hypernetworks' first layers run as one product: W1, W2, b1, b2 equal each
+    ``_Hypernet`` run alone on the states (float64)."""
+    torch.manual_seed(0)
+    mixer = QMixer(4, 6, mixing_embed_dim=8, hypernet_layers=layers, hypernet_embed=16, copies=copies).double()
+    s = torch.randn(copies, 10, 6, dtype=torch.float64)
+    got = mixer.hypernetworks(s)
+    want = [mixer.hyper_w1(s), mixer.hyper_w2(s), mixer.hyper_b1(s), mixer.hyper_b2(s)]
+    for g, w in zip(got, want):
+        torch.testing.assert_close(g, w, rtol=1e-13, atol=1e-13)
+
+
 @pytest.mark.parametrize("actor_update", ["individual", "joint"])
 def test_actor_step_changes_no_critic_or_mixer_weight(actor_update):
     cfg, mac, learner = build("jad3", {"actor_update": actor_update})
@@ -321,7 +350,8 @@ def test_actor_step_changes_no_critic_or_mixer_weight(actor_update):
     grads = [p.grad.clone() for p in learner.critic_params]
     actor_before = snapshot(mac)
 
-    type(learner).actor_steps([learner], learner.actor_loss(*learner.actor_objective(batch)).unsqueeze(0))
+    learner.actor_weights.grad_step(learner.actor_optimiser, learner.policy_loss(batch)[0], learner.cfg.actor_grad_norm_clip,
+                                    only_these=True)
 
     for m, b in zip(nets, before):
         assert same(m, b)
