@@ -3,6 +3,8 @@
 Index t holds (o_t, s_t, u_t, r_t, terminated_t); obs/state/avail have one extra slot T for
 the observation after the last step, so a time-limit cut can still bootstrap from it.
 ``filled[t]`` marks real steps; ``terminated[t]`` only a true terminal state (never truncation).
+A sampled batch also carries each episode's length (on the CPU), so that the recurrent learners
+compute only the steps each episode has (``live_steps.LiveSteps``).
 """
 from __future__ import annotations
 
@@ -14,6 +16,7 @@ import torch
 from ..envs.base import EnvInfo
 from ..registry import buffers
 from ..utils.device import host_to_device
+from .live_steps import LiveSteps
 from .ring import load_ring, ring_state
 
 
@@ -27,10 +30,18 @@ class EpisodeBatch:
     terminated: torch.Tensor  # (B, T) 1 only at a true terminal step
     truncated: torch.Tensor  # (B, T) 1 only at a time-limit cut
     filled: torch.Tensor  # (B, T) 1 for real steps
+    lengths: torch.Tensor | None = None  # (B,) long on the CPU: filled steps per episode; None: all T
 
     @property
     def max_t(self) -> int:
         return self.reward.shape[1]
+
+    def live_steps(self, extra: int = 0) -> LiveSteps | None:
+        """The live steps of sequences of ``lengths + extra`` steps padded to ``T + extra``
+        (``extra = 1``: the observations 0..L of an episode of L steps); None where every episode
+        fills the batch or no lengths are known: then every step is computed."""
+        lengths = None if self.lengths is None else self.lengths + extra
+        return LiveSteps.of(lengths, self.max_t + extra, self.reward.device)
 
 
 class EpisodeRecorder:
@@ -111,13 +122,14 @@ class EpisodeBuffer:
 
     def sample(self, batch_size: int) -> EpisodeBatch:
         idx = torch.randperm(self.size, generator=self.generator, device="cpu")[:batch_size]  # without replacement
-        T = int(self.lengths[idx].max())  # cut to the longest sampled episode
+        lengths = self.lengths[idx]
+        T = int(lengths.max())  # cut to the longest sampled episode
         idx = idx.to(self.device)
         return EpisodeBatch(
             obs=self.obs[idx, :T + 1], state=self.state[idx, :T + 1],
             avail_actions=self.avail_actions[idx, :T + 1], actions=self.actions[idx, :T],
             reward=self.reward[idx, :T], terminated=self.terminated[idx, :T],
-            truncated=self.truncated[idx, :T], filled=self.filled[idx, :T])
+            truncated=self.truncated[idx, :T], filled=self.filled[idx, :T], lengths=lengths)
 
     FIELDS = ("obs", "state", "avail_actions", "actions", "reward", "terminated", "truncated", "filled", "lengths")
 

@@ -75,7 +75,9 @@ class DiscreteController(nn.Module):
         """Q-values for every step 0..T of whole episodes: ``(B, T+1, N, A)``; with ``hidden`` also
         the agents' hidden states after each step, ``(B, T+1, N, H)`` (agents that offer them).
         ``start`` > 0: the recurrence begins at step ``start`` from the initial hidden state (the
-        last action it sees is still the real one); the rows of earlier steps are zeros."""
+        last action it sees is still the real one); the rows of earlier steps are zeros.
+        Only the steps an episode has are computed (its observations 0..L for L steps, where the
+        batch knows its lengths); the others are zeros."""
         B = batch.obs.shape[0]
         prev = None
         if self.obs_last_action:
@@ -83,7 +85,7 @@ class DiscreteController(nn.Module):
         inputs = self.build_inputs(batch.obs, prev)
         if self.obs_last_action:  # no previous action at t = 0
             inputs[:, 0, :, batch.obs.shape[-1]:batch.obs.shape[-1] + self.n_actions] = 0
-        args = (inputs[:, start:], self.agent.init_hidden(B))
+        args = (inputs[:, start:], self.agent.init_hidden(B), batch.live_steps(extra=1 - start))
         out = self.agent.forward_sequence(*args, return_hidden=True) if hidden else self.agent.forward_sequence(*args)
         if start == 0:
             return out

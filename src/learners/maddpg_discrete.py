@@ -10,6 +10,8 @@ Whole episodes (as QMIX); the actors are the Q-learner's recurrent agents, outpu
         softmax gradient). As in the MADDPG paper (and ``maddpg.py``), the online critic; with
         ``actor_logit_reg`` λ > 0 the actor loss adds λ·E[logits²] (off in the thesis's runs).
 
+The actors and the critic run on the steps each episode has only (``live_steps``); the Gumbel
+noise is still drawn for the whole padded batch, so a seed's draws do not depend on the lengths.
 Soft (or hard) target updates of actors and critic after every update; one gradient-norm clip
 (``grad_norm_clip``) for the actors and one for the critic; Adam with ε = ``optimizer_epsilon``.
 """
@@ -23,6 +25,7 @@ import torch.nn.functional as F
 
 from ..components.episode_buffer import EpisodeBatch
 from ..components.gumbel import gumbel_softmax, mask_unavailable
+from ..components.live_steps import each_live_step
 from ..envs.base import EnvInfo
 from ..registry import critics, learners
 from ..utils.device import device_of
@@ -61,7 +64,8 @@ class MADDPGDiscreteLearner(DiscreteLearner):
         with torch.no_grad():
             next_logits = self.target_mac.logits_sequence(batch)[:, 1:]  # π'(τ_{t+1}): (B, T, N, A)
             next_u = greedy_one_hot(next_logits, batch.avail_actions[:, 1:])
-            next_q = self.target_critic(batch.state[:, 1:], next_u.flatten(-2)).squeeze(-1)  # V_{t+1}: (B, T)
+            next_q = each_live_step(self.target_critic, batch.live_steps(), batch.state[:, 1:],
+                                    next_u.flatten(-2)).squeeze(-1)  # V_{t+1}: (B, T)
             return td_lambda_target(batch.reward, batch.terminated, batch.filled, next_q,
                                     self.cfg.gamma, self.cfg.td_lambda)
 
@@ -69,7 +73,7 @@ class MADDPGDiscreteLearner(DiscreteLearner):
         """eq. 44 with TD(λ) targets: the loss, Q(s_t, u_t) ``(B, T)`` and G_t^λ ``(B, T)``."""
         y = self.critic_targets(batch)
         u = F.one_hot(batch.actions, self.n_actions).float()  # (B, T, N, A)
-        q_taken = self.critic(batch.state[:, :-1], u.flatten(-2)).squeeze(-1)
+        q_taken = each_live_step(self.critic, batch.live_steps(), batch.state[:, :-1], u.flatten(-2)).squeeze(-1)
         return masked_mse(q_taken, y, batch.filled), q_taken, y
 
     def actor_loss(self, batch: EpisodeBatch) -> tuple[torch.Tensor, torch.Tensor]:
@@ -80,7 +84,7 @@ class MADDPGDiscreteLearner(DiscreteLearner):
         u = F.one_hot(batch.actions, A).to(pi.dtype)
         joint = own_action_joint(u.flatten(0, 1), pi.flatten(0, 1)).view(B, T, N, N * A)  # row a: u_a = ũ_a
         state = batch.state[:, :-1].unsqueeze(2).expand(-1, -1, N, -1)
-        q = self.critic(state, joint).squeeze(-1)  # Q(s, u_{-a}, ũ_a): (B, T, N)
+        q = each_live_step(self.critic, batch.live_steps(), state, joint).squeeze(-1)  # Q(s, u_{-a}, ũ_a): (B, T, N)
         mask = batch.filled.unsqueeze(-1).expand_as(q)
         loss = -(q * mask).sum() / mask.sum().clamp(min=1.0)
         if self.cfg.actor_logit_reg:  # λ·E[logits²] (the MADDPG reference code's regulariser)

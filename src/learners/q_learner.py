@@ -23,6 +23,7 @@ from typing import Any, Mapping
 import torch
 
 from ..components.episode_buffer import EpisodeBatch
+from ..components.live_steps import LiveSteps, each_live_step
 from ..envs.base import EnvInfo
 from ..registry import learners, mixers
 from ..utils.device import device_of
@@ -87,9 +88,9 @@ class QLearner(DiscreteLearner):
 
         if self.mixer is not None:
             extra = (hid[:, :-1].detach(),) if self.mixer_hidden else ()
-            q_taken = self.mixer(chosen_q, batch.state[:, :-1], *extra).squeeze(-1)  # Q_tot: (B, T)
+            q_taken = _mix(self.mixer, batch.live_steps(), chosen_q, batch.state[:, :-1], *extra).squeeze(-1)  # Q_tot: (B, T)
             with torch.no_grad():
-                next_q = self._target_mix(next_q, batch.state, target_hid)
+                next_q = self._target_mix(next_q, batch, target_hid)
             y = self._y(reward, batch.terminated, batch.filled, next_q)  # eq. 43
         else:  # IQL: each agent on its own, shared reward
             q_taken = chosen_q
@@ -111,13 +112,13 @@ class QLearner(DiscreteLearner):
             return mac.q_sequence(batch, hidden=True, start=start)
         return mac.q_sequence(batch, start=start), None
 
-    def _target_mix(self, next_q: torch.Tensor, state: torch.Tensor, hid: torch.Tensor | None) -> torch.Tensor:
+    def _target_mix(self, next_q: torch.Tensor, batch: EpisodeBatch, hid: torch.Tensor | None) -> torch.Tensor:
         """Target Q_tot of steps 1..T: ``(B, T)``."""
         if getattr(self.target_mixer, "recurrent", False):  # its recurrent tokens start at s_0, as online
             q_full = torch.cat([next_q[:, :1], next_q], dim=1)  # step 0's Q fills a slot; its Q_tot is dropped
-            return self.target_mixer(q_full, state, hid).squeeze(-1)[:, 1:]
+            return _mix(self.target_mixer, batch.live_steps(extra=1), q_full, batch.state, hid).squeeze(-1)[:, 1:]
         extra = (hid[:, 1:],) if self.mixer_hidden else ()
-        return self.target_mixer(next_q, state[:, 1:], *extra).squeeze(-1)
+        return _mix(self.target_mixer, batch.live_steps(), next_q, batch.state[:, 1:], *extra).squeeze(-1)
 
     def _y(self, reward: torch.Tensor, terminated: torch.Tensor, filled: torch.Tensor,
            next_q: torch.Tensor) -> torch.Tensor:
@@ -129,6 +130,17 @@ class QLearner(DiscreteLearner):
     def checkpointed(self) -> dict[str, Any]:
         return {"mac": self.mac, "target_mac": self.target_mac, "optimiser": self.optimiser,
                 "mixer": self.mixer, "target_mixer": self.target_mixer, "reward_stats": self.reward_stats}
+
+
+def _mix(mixer: Any, live: LiveSteps | None, qs: torch.Tensor, states: torch.Tensor, *extra: torch.Tensor) -> torch.Tensor:
+    """``mixer(qs (B, T, N), states (B, T, S), *extra) -> (B, T, 1)`` on the live steps only (zeros
+    elsewhere): a mixer that ``takes_live_steps`` is told them; one that mixes ``each_step_alone``
+    gets the live steps' rows; any other mixer computes every step."""
+    if live is not None and getattr(mixer, "takes_live_steps", False):
+        return mixer(qs, states, *extra, live=live)
+    if getattr(mixer, "each_step_alone", False):
+        return each_live_step(mixer, live, qs, states, *extra)
+    return mixer(qs, states, *extra)
 
 
 def _build_mixer(info: EnvInfo, cfg: Any) -> Any:

@@ -13,6 +13,7 @@ import torch
 import torch.nn as nn
 import torch.nn.functional as F
 
+from ..components.live_steps import LiveSteps
 from .grouping import AgentGroups
 
 
@@ -149,3 +150,24 @@ class GroupedGRUCell(nn.Module):
             outs.append(h)
         hs = torch.stack(outs, dim=1).view(h.shape[0], -1, self.hidden_size)
         return self.hh.from_layout(hs, torch.Size((T, B))).transpose(0, 1)
+
+    def packed_sequence(self, x: torch.Tensor, h0: torch.Tensor, live: LiveSteps) -> torch.Tensor:
+        """``sequence`` on the live steps only: ``x`` packed ``(P, n_agents, in)`` (``live.pack``),
+        ``h0 (B, n_agents, H)``; returns the hidden states packed, ``(P, n_agents, H)``. At step t
+        only the episodes still running are computed (a shrinking batch)."""
+        P, N, _ = x.shape
+        h0 = live.sort(h0)
+        if self.ih.n_groups == 1:  # PyTorch's fused GRU over a packed sequence: B·N rows, N per episode
+            params = [self.ih.weight[0].t(), self.hh.weight[0].t(), self.ih.bias[0], self.hh.bias[0]]
+            out, _ = torch.gru(x.reshape(P * N, -1), live.batch_sizes * N, h0.reshape(1, -1, self.hidden_size),
+                               params, True, 1, 0.0, self.training, False)
+            return out.view(P, N, self.hidden_size)
+        # several groups: the batched layout's rows of one step are contiguous, ``per`` per episode
+        per = self.ih.block or 1
+        gi = self.ih.forward_laid_out(self.ih.to_layout(x))  # every live step's input projection at once
+
+        def step(gi_t: torch.Tensor, h: torch.Tensor) -> tuple[tuple[torch.Tensor], torch.Tensor]:
+            h = _gru_update(gi_t, self.hh.forward_laid_out(h), h)
+            return (h,), h
+        hs, = live.scan(step, [gi], self.hh.to_layout(h0), dim=1, rows=per)
+        return self.hh.from_layout(hs, torch.Size((P,)))

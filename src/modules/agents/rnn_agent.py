@@ -5,6 +5,7 @@ import torch
 import torch.nn as nn
 import torch.nn.functional as F
 
+from ...components.live_steps import LiveSteps
 from ...registry import agents
 from ..grouped import GroupedGRUCell, GroupedLinear
 from ..grouping import AgentGroups
@@ -30,7 +31,11 @@ class RNNAgent(nn.Module):
         h = self.rnn(F.relu(self.fc1(inputs)), hidden)
         return self.fc2(h), h
 
-    def forward_sequence(self, inputs: torch.Tensor, hidden: torch.Tensor) -> torch.Tensor:
-        """Whole episodes from their start: ``inputs (B, T, N, in)`` -> ``q (B, T, N, A)``."""
-        hs = self.rnn.sequence(F.relu(self.fc1(inputs)), hidden)
-        return self.fc2(hs)
+    def forward_sequence(self, inputs: torch.Tensor, hidden: torch.Tensor,
+                         live: LiveSteps | None = None) -> torch.Tensor:
+        """Whole episodes from their start: ``inputs (B, T, N, in)`` -> ``q (B, T, N, A)``; with
+        ``live`` only the steps each episode has (zeros elsewhere)."""
+        if live is None:
+            return self.fc2(self.rnn.sequence(F.relu(self.fc1(inputs)), hidden))
+        hs = self.rnn.packed_sequence(F.relu(self.fc1(live.pack(inputs))), hidden, live)
+        return live.unpack(self.fc2(hs))

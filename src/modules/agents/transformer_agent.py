@@ -16,6 +16,7 @@ import torch
 import torch.nn as nn
 import torch.nn.functional as F
 
+from ...components.live_steps import LiveSteps
 from ...envs.base import EnvInfo
 from ...errors import RunError
 from ...registry import agents
@@ -163,20 +164,18 @@ class TransformerAgent(nn.Module):
         q, h = self._step(tokens, hidden.reshape(-1, self.hidden_dim))
         return q.view(*lead, -1), h.view(*lead, -1)
 
-    def forward_sequence(self, inputs: torch.Tensor, hidden: torch.Tensor,
+    def forward_sequence(self, inputs: torch.Tensor, hidden: torch.Tensor, live: LiveSteps | None = None,
                          return_hidden: bool = False) -> torch.Tensor | tuple[torch.Tensor, torch.Tensor]:
         """Whole episodes from their start: ``inputs (B, T, N, in)`` -> ``q (B, T, N, A)`` (and, with
-        ``return_hidden``, the hidden tokens ``h_t`` after each step, ``(B, T, N, E)``)."""
+        ``return_hidden``, the hidden tokens ``h_t`` after each step, ``(B, T, N, E)``). With ``live``
+        only the steps each episode has, the batch shrinking as episodes end (zeros elsewhere)."""
         B, T, N, _ = inputs.shape
-        tokens = self._embed(inputs)  # all steps' embeddings at once; only the transformer loops
-        tokens = tokens.transpose(1, 2).reshape(B * N, T, *tokens.shape[-2:])
-        h, qs, hs = hidden.reshape(B * N, self.hidden_dim), [], []
-        for step_tokens in tokens.unbind(1):  # unbind: one backward for all steps (indexing: one per step)
-            q, h = self._step(step_tokens, h)
-            qs.append(q)
-            hs.append(h)
-        q = torch.stack(qs, 1).view(B, N, T, -1).transpose(1, 2)
-        if not return_hidden:
-            return q
-        return q, torch.stack(hs, 1).view(B, N, T, -1).transpose(1, 2)
+        live = live or LiveSteps(torch.full((B,), T), T, inputs.device)
+        tokens = self._embed(live.pack(inputs)).flatten(0, 1)  # all live steps' embeddings at once: (P·N, L, E)
 
+        def step(step_tokens: torch.Tensor, h: torch.Tensor) -> tuple[tuple[torch.Tensor, torch.Tensor], torch.Tensor]:
+            q, h = self._step(step_tokens, h)  # the step's running episodes' agents as one batch
+            return (q, h), h
+        q, h = live.scan(step, [tokens], live.sort(hidden).flatten(0, 1), rows=N)
+        q = live.unpack(q.view(-1, N, self.n_actions))
+        return (q, live.unpack(h.view(-1, N, self.hidden_dim))) if return_hidden else q

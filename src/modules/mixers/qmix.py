@@ -36,6 +36,8 @@ class QMixer(nn.Module):
     """``forward(agent_qs, states)``: with one copy ``(..., N)`` -> ``(..., 1)``; with K copies
     ``(..., K, N)`` -> ``(..., K)``; ``states`` is ``(..., S)`` either way."""
 
+    each_step_alone = True  # Q_tot of a step reads that step only: any rows of steps can be mixed
+
     def __init__(self, n_agents: int, state_dim: int, mixing_embed_dim: int = 32, hypernet_layers: int = 1,
                  hypernet_embed: int = 64, monotonic: bool = True, copies: int = 1) -> None:
         super().__init__()

@@ -25,6 +25,7 @@ import torch
 import torch.nn as nn
 import torch.nn.functional as F
 
+from ...components.live_steps import LiveSteps
 from ...envs.base import EnvInfo
 from ...registry import mixers
 from ..agents.transformer_agent import TokenTransformer, TransformerConfigError, transformer_sizes
@@ -32,9 +33,10 @@ from ..agents.transformer_agent import TokenTransformer, TransformerConfigError,
 
 @mixers.register("transformer")
 class TransformerMixer(nn.Module):
-    """``forward(agent_qs (B, T, N), states (B, T, S), agent_hidden (B, T, N, H) | None) -> (B, T, 1)``."""
+    """``forward(agent_qs (B, T, N), states (B, T, S), agent_hidden (B, T, N, H) | None, live) -> (B, T, 1)``."""
 
     takes_agent_hidden = True  # the Q-learner passes the agents' hidden tokens
+    takes_live_steps = True  # and which steps of the episodes are live
 
     def __init__(self, state_entity_dim: int, agent_hidden_dim: int, embed: int = 32, heads: int = 4,
                  blocks: int = 2, ff_mult: int = 4, recurrent: bool = True, variant: str = "thesis") -> None:
@@ -84,22 +86,28 @@ class TransformerMixer(nn.Module):
         hidden = F.elu(torch.bmm(qs.unsqueeze(1), w1).squeeze(1) + b1)  # (M, E)
         return (hidden * w2).sum(-1, keepdim=True) + b2
 
-    def forward(self, agent_qs: torch.Tensor, states: torch.Tensor,
-                agent_hidden: torch.Tensor | None = None) -> torch.Tensor:
+    def forward(self, agent_qs: torch.Tensor, states: torch.Tensor, agent_hidden: torch.Tensor | None = None,
+                live: LiveSteps | None = None) -> torch.Tensor:
+        """With ``live`` only the steps each episode has are mixed (the recurrent weight tokens of
+        the episodes still running at each step); the others are zeros."""
         B, T, N = agent_qs.shape
-        ents = self.embed_state(states.unflatten(-1, (-1, self.entity_dim)))  # (B, T, k, E)
+        live = live or LiveSteps(torch.full((B,), T), T, agent_qs.device)
+        qs = live.pack(agent_qs)  # (P, N): the live steps, time-major
+        ents = self.embed_state(live.pack(states).unflatten(-1, (-1, self.entity_dim)))  # (P, k, E)
         if agent_hidden is None:
-            agents_tok = self.agent_token.expand(B, T, N, self.embed)
+            agents_tok = self.agent_token.expand(qs.shape[0], N, self.embed)
         else:
-            agents_tok = agent_hidden if self.variant == "thesis" else self.embed_hidden(agent_hidden)  # (B, T, N, E)
+            hidden = live.pack(agent_hidden)
+            agents_tok = hidden if self.variant == "thesis" else self.embed_hidden(hidden)  # (P, N, E)
         if not self.recurrent:  # every step at once
-            w = self.weight_tokens.expand(B, T, 3, self.embed)
-            x = torch.cat([agents_tok, w, ents], dim=2).flatten(0, 1)
-            return self._mix(agent_qs.reshape(B * T, N), self.transformer(x, n_out=N + 3), N).view(B, T, 1)
+            w = self.weight_tokens.expand(qs.shape[0], 3, self.embed)
+            x = torch.cat([agents_tok, w, ents], dim=1)
+            return live.unpack(self._mix(qs, self.transformer(x, n_out=N + 3), N))
         token_type = 0 if self.variant == "thesis" else self.weight_tokens
-        w, outs = agent_qs.new_zeros(B, 3, self.embed), []  # w_0 = 0
-        for a_t, e_t, q_t in zip(agents_tok.unbind(1), ents.unbind(1), agent_qs.unbind(1)):
+
+        def step(a_t: torch.Tensor, e_t: torch.Tensor, q_t: torch.Tensor,
+                 w: torch.Tensor) -> tuple[tuple[torch.Tensor], torch.Tensor]:
             out = self.transformer(torch.cat([a_t, w + token_type, e_t], dim=1), n_out=N + 3)  # entities' outputs unread
-            outs.append(self._mix(q_t, out, N))
-            w = out[:, N:N + 3]  # ŵ_t carries to step t + 1
-        return torch.stack(outs, dim=1)
+            return (self._mix(q_t, out, N),), out[:, N:N + 3]  # ŵ_t carries to step t + 1
+        q_tot, = live.scan(step, [agents_tok, ents, qs], agent_qs.new_zeros(B, 3, self.embed))  # w_0 = 0
+        return live.unpack(q_tot)

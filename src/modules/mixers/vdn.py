@@ -11,6 +11,8 @@ from ...registry import mixers
 class VDNMixer(nn.Module):
     """With one copy ``(..., N)`` -> ``(..., 1)``; with K copies ``(..., K, N)`` -> ``(..., K)``."""
 
+    each_step_alone = True  # Q_tot of a step reads that step only: any rows of steps can be mixed
+
     def __init__(self, n_agents: int, state_dim: int, copies: int = 1, **_: object) -> None:
         super().__init__()
         self.copies = copies
