@@ -125,7 +125,8 @@ def test_thesis_attention_by_hand():
 @pytest.mark.parametrize("variant", ["thesis", "standard"])
 def test_n_out_computes_the_first_tokens_outputs_only(variant):
     """``n_out``: the last block's queries are the first ``n_out`` tokens; their outputs equal the
-    full pass's (earlier blocks still refine every token, keys and values come from all)."""
+    full pass's (keys and values come from all tokens; in ``standard`` the earlier blocks still
+    refine every token, in ``thesis`` no block needs the others' outputs)."""
     torch.manual_seed(2)
     net = TokenTransformer(8, 2, blocks=3, ff_mult=2, variant=variant)
     x = torch.randn(5, 7, 8)

@@ -87,10 +87,13 @@ class TokenTransformer(nn.Module):
 
     def forward(self, x: torch.Tensor, n_out: int | None = None) -> torch.Tensor:
         """``(M, L, E)`` -> ``(M, L, E)``, or only the first ``n_out`` tokens ``(M, n_out, E)``: the
-        last block then computes no other token's output (the caller reads none)."""
+        last block then computes no other token's output (the caller reads none). In ``thesis``
+        every block does so: its keys and values come from the first block's input, so another
+        token's output of an earlier block would only be the query of its own unread output."""
         memory, last = x, len(self.layers) - 1
+        thesis = self.variant == "thesis"
         for i, layer in enumerate(self.layers):
-            x = layer(x, memory if self.variant == "thesis" else x, n_out if i == last else None)
+            x = layer(x, memory if thesis else x, n_out if thesis or i == last else None)
         return x
 
 
