@@ -11,6 +11,9 @@ the target from step 0, as the online network.
 A mixer with ``takes_agent_hidden`` (the transformer mixer) also gets the agents' hidden states,
 detached as in the TransfQMIX code; a ``recurrent`` mixer's target runs from s_0, as the online one.
 Without a mixer (IQL) every agent's Q_a regresses on the shared-reward target on its own.
+Agents and mixers compute only the steps each episode has (the batch's lengths: observations
+0..L of an episode of L steps for the agents, its L steps for the mixers); the loss masks the
+padding as before, so the values are those of the padded computation, to float rounding.
 ``standardise_rewards`` divides r by its running standard deviation (a scale, which keeps the
 optimal policy); ``standardise_rewards_shift`` also subtracts its running mean, which moves an
 episode's return in proportion to its length and so can change which policy is optimal.
