@@ -16,6 +16,7 @@ import torch
 import torch.nn as nn
 import torch.nn.functional as F
 
+from ...components.live_steps import LiveSteps
 from ...envs.base import EnvInfo
 from ...errors import RunError
 from ...registry import agents
@@ -86,10 +87,13 @@ class TokenTransformer(nn.Module):
 
     def forward(self, x: torch.Tensor, n_out: int | None = None) -> torch.Tensor:
         """``(M, L, E)`` -> ``(M, L, E)``, or only the first ``n_out`` tokens ``(M, n_out, E)``: the
-        last block then computes no other token's output (the caller reads none)."""
+        last block then computes no other token's output (the caller reads none). In ``thesis``
+        every block does so: its keys and values come from the first block's input, so another
+        token's output of an earlier block would only be the query of its own unread output."""
         memory, last = x, len(self.layers) - 1
+        thesis = self.variant == "thesis"
         for i, layer in enumerate(self.layers):
-            x = layer(x, memory if self.variant == "thesis" else x, n_out if i == last else None)
+            x = layer(x, memory if thesis else x, n_out if thesis or i == last else None)
         return x
 
 
@@ -167,20 +171,18 @@ class TransformerAgent(nn.Module):
         q, h = self._step(tokens, hidden.reshape(-1, self.hidden_dim))
         return q.view(*lead, -1), h.view(*lead, -1)
 
-    def forward_sequence(self, inputs: torch.Tensor, hidden: torch.Tensor,
+    def forward_sequence(self, inputs: torch.Tensor, hidden: torch.Tensor, live: LiveSteps | None = None,
                          return_hidden: bool = False) -> torch.Tensor | tuple[torch.Tensor, torch.Tensor]:
         """Whole episodes from their start: ``inputs (B, T, N, in)`` -> ``q (B, T, N, A)`` (and, with
-        ``return_hidden``, the hidden tokens ``h_t`` after each step, ``(B, T, N, E)``)."""
+        ``return_hidden``, the hidden tokens ``h_t`` after each step, ``(B, T, N, E)``). With ``live``
+        only the steps each episode has, the batch shrinking as episodes end (zeros elsewhere)."""
         B, T, N, _ = inputs.shape
-        tokens = self._embed(inputs)  # all steps' embeddings at once; only the transformer loops
-        tokens = tokens.transpose(1, 2).reshape(B * N, T, *tokens.shape[-2:])
-        h, qs, hs = hidden.reshape(B * N, self.hidden_dim), [], []
-        for step_tokens in tokens.unbind(1):  # unbind: one backward for all steps (indexing: one per step)
-            q, h = self._step(step_tokens, h)
-            qs.append(q)
-            hs.append(h)
-        q = torch.stack(qs, 1).view(B, N, T, -1).transpose(1, 2)
-        if not return_hidden:
-            return q
-        return q, torch.stack(hs, 1).view(B, N, T, -1).transpose(1, 2)
+        live = live or LiveSteps(torch.full((B,), T), T, inputs.device)
+        tokens = self._embed(live.pack(inputs)).flatten(0, 1)  # all live steps' embeddings at once: (P·N, L, E)
 
+        def step(step_tokens: torch.Tensor, h: torch.Tensor) -> tuple[tuple[torch.Tensor, torch.Tensor], torch.Tensor]:
+            q, h = self._step(step_tokens, h)  # the step's running episodes' agents as one batch
+            return (q, h), h
+        q, h = live.scan(step, [tokens], live.sort(hidden).flatten(0, 1), rows=N)
+        q = live.unpack(q.view(-1, N, self.n_actions))
+        return (q, live.unpack(h.view(-1, N, self.hidden_dim))) if return_hidden else q

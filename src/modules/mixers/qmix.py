@@ -43,6 +43,7 @@ class QMixer(nn.Module):
 
     # key_readers: the config keys it reads
     reads_keys = frozenset({"mixer_args"})
+    each_step_alone = True  # Q_tot of a step reads that step only: any rows of steps can be mixed
 
     def __init__(self, n_agents: int, state_dim: int, mixing_embed_dim: int = 32, hypernet_layers: int = 1,
                  hypernet_embed: int = 64, monotonic: bool = True, copies: int = 1) -> None:
