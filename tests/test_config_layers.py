@@ -128,9 +128,9 @@ def test_a_tuned_file_may_extend_another():
 
 
 def test_the_schema_imports_nothing_of_the_loader():
-    """config_schema parses specs and config_loader layers files: the loader imports the schema,
-    never the other way round (config_tables, which needs both, imports both)."""
-    src = os.path.join(os.path.dirname(loader.__file__), "config_schema.py")
+    """config.schema parses specs and config.loader layers files: the loader imports the schema,
+    never the other way round (config.tables, which needs both, imports both)."""
+    src = os.path.join(os.path.dirname(loader.__file__), "schema.py")
     tree = ast.parse(open(src).read())
     imported = [n.module for n in ast.walk(tree) if isinstance(n, ast.ImportFrom) and n.level]
     assert imported == [], imported

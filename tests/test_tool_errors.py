@@ -15,8 +15,10 @@ from decomarl.records.run_files import find_run_dirs
 BINARY = bytes(range(256)) * 4
 
 
-def _tool(module: str, *args: str, cwd: str) -> tuple[int, list[str]]:
-    proc = subprocess.run([sys.executable, "-m", module, *args], cwd=cwd, capture_output=True, text=True, timeout=300)
+def _tool(tool: str, *args: str, cwd: str) -> tuple[int, list[str]]:
+    """``python -m decomarl <tool> *args``: its exit code and stderr lines."""
+    proc = subprocess.run([sys.executable, "-m", *tool.split(), *args], cwd=cwd, capture_output=True, text=True,
+                          timeout=300)
     return proc.returncode, proc.stderr.strip().splitlines()
 
 

@@ -138,4 +138,8 @@ class EpisodeBuffer:
         return ring_state(self, self.FIELDS)
 
     def load_state_dict(self, d: dict) -> None:
-        load_ring(self, d, self.FIELDS)
+        if "lengths" in d:
+            load_ring(self, d, self.FIELDS)
+            return
+        load_ring(self, d, self.FIELDS[:-1])  # a checkpoint from before lengths were kept: read them off filled
+        self.lengths[:self.size] = self.filled[:self.size].sum(1).to("cpu", torch.long)

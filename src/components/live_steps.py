@@ -24,7 +24,8 @@ class LiveSteps:
             raise ValueError(f"sequence lengths must lie in [1, {total}], got {lengths.tolist()}")
         self.B, self.total = lengths.numel(), total
         sorted_lengths, order = torch.sort(lengths, descending=True, stable=True)
-        self.batch_sizes = (sorted_lengths.unsqueeze(0) > torch.arange(int(sorted_lengths[0])).unsqueeze(1)).sum(1)
+        steps = torch.arange(int(sorted_lengths[0]), device=lengths.device)
+        self.batch_sizes = (sorted_lengths.unsqueeze(0) > steps.unsqueeze(1)).sum(1)
         self.sizes: list[int] = self.batch_sizes.tolist()  # sequences alive at each step, non-increasing
         rows = torch.cat([order[:n] * total + t for t, n in enumerate(self.sizes)])  # b·T + t, time-major
         self.order, self.rows = order.to(device), rows.to(device)

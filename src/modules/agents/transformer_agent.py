@@ -177,7 +177,7 @@ class TransformerAgent(nn.Module):
         ``return_hidden``, the hidden tokens ``h_t`` after each step, ``(B, T, N, E)``). With ``live``
         only the steps each episode has, the batch shrinking as episodes end (zeros elsewhere)."""
         B, T, N, _ = inputs.shape
-        live = live or LiveSteps(torch.full((B,), T), T, inputs.device)
+        live = live or LiveSteps(torch.full((B,), T, device="cpu"), T, inputs.device)
         tokens = self._embed(live.pack(inputs)).flatten(0, 1)  # all live steps' embeddings at once: (P·N, L, E)
 
         def step(step_tokens: torch.Tensor, h: torch.Tensor) -> tuple[tuple[torch.Tensor, torch.Tensor], torch.Tensor]:

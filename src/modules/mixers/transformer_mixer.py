@@ -94,7 +94,7 @@ class TransformerMixer(nn.Module):
         """With ``live`` only the steps each episode has are mixed (the recurrent weight tokens of
         the episodes still running at each step); the others are zeros."""
         B, T, N = agent_qs.shape
-        live = live or LiveSteps(torch.full((B,), T), T, agent_qs.device)
+        live = live or LiveSteps(torch.full((B,), T, device="cpu"), T, agent_qs.device)
         qs = live.pack(agent_qs)  # (P, N): the live steps, time-major
         ents = self.embed_state(live.pack(states).unflatten(-1, (-1, self.entity_dim)))  # (P, k, E)
         if agent_hidden is None:
