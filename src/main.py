@@ -90,7 +90,10 @@ def prepare(argv: list[str], here: bool = True) -> tuple[str, str, dict[str, Any
         if added:
             console_logger().warning("resume: keys added since this run started take today's defaults: "
                                      + ", ".join(f"{k}={v!r}" for k, v in flatten(member).items() if k in added))
-    cfg = members[0] if len(members) == 1 else {**members[0], "resume": [m["resume"] for m in members]}
+    if len(members) > 1 or str(cfg.get("resume") or "").strip().startswith("["):  # a list: each dir its own run
+        cfg = {**members[0], "resume": [m["resume"] for m in members]}
+    else:
+        cfg = members[0]
     load_components(cfg.get("plugins") or [])
     for member in members:
         validate(member, alg_name=alg, here=here, given=flat, files=layer_paths(alg, env))

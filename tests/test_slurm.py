@@ -78,17 +78,18 @@ def test_two_seeds_run_as_one_job_array(slurm_cluster, tmp_path):
 def test_time_limit_requeues_and_continues_the_same_run(per_job, slurm_cluster, tmp_path):
     """A 1-minute allocation, SIGUSR2 10 s before it: each run is stopped with a checkpoint,
     requeued (SLURM_RESTART_COUNT goes up) and resumed in place until t_max; one run per seed.
-    Two seeds per job: one process trains both, and each requeue resumes both together."""
+    Two seeds per job: the job runs both at once (``seeds_parallel=2``), and each requeue resumes both."""
     plugin = tmp_path / "plugins"
     plugin.mkdir()
     (plugin / "paced_env.py").write_text(PACED_ENV)
-    # 75 s of training at 20 steps/s (two seeds in one process: 10 steps/s each): more than one allocation
-    res, t_max, interval = tmp_path / "res", 1500 // per_job, 500 // per_job
+    # 75 s of training at 20 steps/s (each seed its own process): more than one allocation
+    res, t_max, interval = tmp_path / "res", 1500, 500
     env = {**slurm_cluster.env, "PYTHONPATH": os.pathsep.join([str(plugin), os.environ.get("PYTHONPATH", "")])}
     proc = _sweep(["--config=qmix", "--env-config=pistonball", "--seeds", "1", "2", "--backend", "slurm",
                    "--time", "1", "--signal-delay", "10", "--max-requeues", "6", "--seeds-per-job", str(per_job),
                    "with", *TINY, "env=paced_pistonball", "plugins=paced_env", f"t_max={t_max}",
                    f"test_interval={interval}", f"log_interval={interval}", "save_model_interval=100000",
+                   f"seeds_parallel={per_job}",
                    f"local_results_path={res}"], tmp_path, env, timeout=900)
     out = proc.stdout + proc.stderr
     assert proc.returncode == 0, out[-5000:]
@@ -104,7 +105,7 @@ def test_time_limit_requeues_and_continues_the_same_run(per_job, slurm_cluster, 
         assert all(b - a <= interval + 125 for a, b in itertools.pairwise(steps))  # no test missing across a requeue
         text = log.read_text()
         label = "" if per_job == 1 else rf"\[seed {seed}\] "
-        stopped = [int(t) for t in re.findall(rf"decomarl: interrupted: {label}stopped by SIGTERM at t_env (\d+)", text)]
+        stopped = [int(t) for t in re.findall(rf"{label}decomarl: interrupted: stopped by SIGTERM at t_env (\d+)", text)]
         restarts = re.findall(r"SLURM_RESTART_COUNT=(\d+)", text)
         assert len(stopped) == len(record["resumes"]) and restarts == [str(i) for i in range(len(restarts))]
         assert f"resuming {run} in place" in text if per_job == 1 else \

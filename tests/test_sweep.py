@@ -31,8 +31,9 @@ def _config(run_dir: str) -> dict:
     return json.loads(Path(run_dir, "config.json").read_text())
 
 
-def _module(module: str, args: list[str], cwd) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", module, *args], cwd=str(cwd), capture_output=True, text=True,
+def _module(tool: str, args: list[str], cwd) -> subprocess.CompletedProcess:
+    """``python -m decomarl <tool> *args``."""
+    return subprocess.run([sys.executable, "-m", *tool.split(), *args], cwd=str(cwd), capture_output=True, text=True,
                           check=False, timeout=600)
 
 
@@ -270,7 +271,7 @@ def test_a_recipe_step_starts_from_the_run_dirs_of_an_earlier_step(tmp_path):
                                            "with", f"local_results_path={res}"], tmp_path)
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
     manifest = json.loads((out / "runs.json").read_text())
-    assert sorted(manifest) == ["evaluate/1", "evaluate/2", "train/1"]  # both seeds of train in one process
+    assert sorted(manifest) == ["evaluate/1", "evaluate/2", "train/1"]  # both seeds of train in one job
     assert all(e["status"] == "COMPLETED" for e in manifest.values())
     trains = manifest["train/1"]["run_dirs"]
     assert manifest["train/1"]["seeds"] == [1, 2] and [_config(d)["seed"] for d in trains] == [1, 2]
@@ -381,12 +382,12 @@ def test_a_job_started_again_resumes_the_runs_it_can_and_starts_the_others(runs,
 
 @pytest.mark.slow
 def test_a_packed_run_stopped_and_started_again_resumes_both_seeds_in_one_process(tmp_path):
-    """``--seeds-per-job 2``: one process trains seeds 1 and 2; stopped (as a requeue stops it), the
-    job started again resumes both run dirs together and they complete."""
+    """``--seeds-per-job 2``: one job runs seeds 1 and 2 (``seeds_parallel=2``: at once); stopped (as
+    a requeue stops it), the job started again resumes both run dirs and they complete."""
     from decomarl.studies.sweep.job import RunFailed, RunJob
     res = tmp_path / "res"
-    (run,) = expand("qmix", "pistonball", [*TINY, "t_max=1500", "save_model=True", "save_model_interval=200",
-                                           f"local_results_path={res}"], [], [1, 2], seeds_per_job=2)
+    (run,) = expand("qmix", "pistonball", [*TINY, "t_max=5000", "save_model=True", "save_model_interval=200",
+                                           "seeds_parallel=2", f"local_results_path={res}"], [], [1, 2], seeds_per_job=2)
     job = RunJob(run, str(tmp_path / "log"), str(tmp_path / "state"), cwd=str(tmp_path))
     first: list = []
     thread = threading.Thread(target=lambda: first.append(pytest.raises(RunFailed, job)))
@@ -404,7 +405,7 @@ def test_a_packed_run_stopped_and_started_again_resumes_both_seeds_in_one_proces
     assert result.ok and result.run_dirs == dirs and len(dirs) == 2 and result.status == "COMPLETED"
     log = Path(job.log).read_text()
     assert f"resuming {dirs[0]}, {dirs[1]} in place" in log
-    assert [log.count(f"decomarl: interrupted: [seed {s}] stopped by SIGTERM") for s in (1, 2)] == [1, 1]
+    assert [log.count(f"[seed {s}] decomarl: interrupted: stopped by SIGTERM") for s in (1, 2)] == [1, 1]
     for d in dirs:
         record = read_run(d)
         assert record["status"] == "COMPLETED" and len(record["resumes"]) == 1
