@@ -165,11 +165,15 @@ class GroupedGRUCell(nn.Module):
         only the episodes still running are computed (a shrinking batch)."""
         P, N, _ = x.shape
         h0 = live.sort(h0)
-        if self.ih.n_groups == 1:  # PyTorch's fused GRU over a packed sequence: B·N rows, N per episode
-            params = [self.ih.weight[0].t(), self.hh.weight[0].t(), self.ih.bias[0], self.hh.bias[0]]
-            out, _ = torch.gru(x.reshape(P * N, -1), live.batch_sizes * N, h0.reshape(1, -1, self.hidden_size),
-                               params, True, 1, 0.0, self.training, False)
-            return out.view(P, N, self.hidden_size)
+        if self.ih.n_groups == 1:  # plain maps on rows: N per episode and step
+            w_hh, b_hh = self.hh.weight[0], self.hh.bias[0]
+            gi = torch.addmm(self.ih.bias[0], x.reshape(P * N, -1), self.ih.weight[0])  # every live step at once
+
+            def step(gi_t: torch.Tensor, h: torch.Tensor) -> tuple[tuple[torch.Tensor], torch.Tensor]:
+                h = _gru_update(gi_t, torch.addmm(b_hh, h, w_hh), h)
+                return (h,), h
+            hs, = live.scan(step, [gi], h0.reshape(-1, self.hidden_size), dim=0, rows=N)
+            return hs.view(P, N, self.hidden_size)
         # several groups: the batched layout's rows of one step are contiguous, ``per`` per episode
         per = self.ih.block or 1
         gi = self.ih.forward_laid_out(self.ih.to_layout(x))  # every live step's input projection at once
