@@ -59,6 +59,7 @@ def _series(run_dir: str, key: str) -> tuple[list, list]:
     return m[key]["steps"], m[key]["values"]
 
 
+@pytest.mark.slow  # five runs of main.py (~40 s)
 def test_same_seed_gives_identical_metrics(runs):
     for key in ("test_return_mean", "test_ep_length_mean", "loss", "return_mean", "q_taken_mean", "grad_norm"):
         s1, v1 = _series(runs["a1"], key)
@@ -71,6 +72,7 @@ def test_same_seed_gives_identical_metrics(runs):
     assert steps[0] == 0 and steps[-1] >= T_MAX and len(tests) >= 4
 
 
+@pytest.mark.slow  # five runs of main.py (~40 s)
 def test_same_seed_gives_identical_weights(runs):
     def final(run_dir):
         models = os.path.join(run_dir, "models")
@@ -85,6 +87,7 @@ def test_same_seed_gives_identical_weights(runs):
         assert torch.equal(v, c2["learner"]["mixer"][k]), k
 
 
+@pytest.mark.slow  # five runs of main.py (~40 s)
 def test_other_seed_gives_different_metrics(runs):
     _, l1 = _series(runs["a1"], "loss")
     _, lb = _series(runs["b"], "loss")
@@ -94,6 +97,7 @@ def test_other_seed_gives_different_metrics(runs):
     assert r1 != rb
 
 
+@pytest.mark.slow  # five runs of main.py (~40 s)
 def test_checkpoints_saved_at_intervals_and_end(runs):
     models = os.path.join(runs["a1"], "models")
     steps = sorted(int(d) for d in os.listdir(models))
@@ -105,6 +109,7 @@ def test_checkpoints_saved_at_intervals_and_end(runs):
     assert ckpt["t_env"] == steps[-1] and ckpt["n_updates"] > 0 and ckpt["episodes"] > 0
 
 
+@pytest.mark.slow  # five runs of main.py (~40 s)
 def test_evaluate_from_checkpoint_reproduces_final_test(runs):
     _, saved = _series(runs["a1"], "test_return_mean")
     _, saved_len = _series(runs["a1"], "test_ep_length_mean")
@@ -117,6 +122,7 @@ def test_evaluate_from_checkpoint_reproduces_final_test(runs):
     assert "loss" not in read_metrics(runs["eval"])  # no training
 
 
+@pytest.mark.slow  # five runs of main.py (~40 s)
 def test_resume_continues_from_checkpoint(runs):
     saved_t = runs["saved_t"]
     steps, tests = _series(runs["resume"], "test_return_mean")

@@ -375,6 +375,7 @@ GYM_SPLIT_ERRORS = [
 ]
 
 
+@pytest.mark.slow  # six main.py processes; test_gym_split_other_bad_env_args_are_one_line_errors checks the messages in-process
 def test_gym_split_bad_env_args_end_main_with_one_line(tmp_path):
     """Through ``src/main.py`` (config validation builds the env): exit code 2, one stderr line
     naming the env_args key. The six processes run two at a time."""
