@@ -1,6 +1,6 @@
 # `make run`: one real training run (QMIX, 15-piston Pistonball, 100k steps) into results/.
 # `make test`: the fast tier (unit, maths, config, adapters, short end-to-end runs; tests marked
-# `slow` left out). `make test-all`: every test (learning runs, Slurm, Ray, PostgreSQL included).
+# `slow` left out), as two pytest processes side by side (tests/parallel_tier.py). `make test-all`: every test (learning runs, Slurm, Ray, PostgreSQL included).
 # All create .venv and install the project on first use.
 VENV ?= .venv
 PY := $(VENV)/bin/python
@@ -23,7 +23,7 @@ run: install
 	$(PY) src/main.py --config=$(ALG) --env-config=$(ENV) $(if $(ARGS),with $(ARGS),)
 
 test: install
-	$(PY) -m pytest tests -m "not slow" --durations=25
+	$(PY) tests/parallel_tier.py -n 2 -m "not slow"
 
 test-all: install
 	$(PY) -m pytest tests --durations=25

@@ -14,6 +14,8 @@ import subprocess
 import sys
 from typing import Any, Mapping
 
+import pytest
+
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 MAIN = os.path.join(ROOT, "src", "main.py")
 
@@ -132,3 +134,38 @@ def assert_completed(proc: subprocess.CompletedProcess, run_dir: str | None = No
     if run_dir is not None:
         assert read_run(run_dir)["status"] == "COMPLETED", msg
 
+
+
+# --------------------------------------------------------------------------- shards
+def pytest_addoption(parser) -> None:
+    parser.addoption("--shard", default=None, metavar="K/N",
+                     help="run only the test files of shard K of N (files dealt out in turn, sorted by name); "
+                          "tests/parallel_tier.py runs the N shards side by side")
+
+
+def _shard(config) -> tuple[int, int] | None:
+    spec = config.getoption("--shard")
+    if spec is None:
+        return None
+    try:
+        k, n = (int(x) for x in spec.split("/"))
+    except ValueError:
+        k = n = 0
+    if not 1 <= k <= n:
+        raise pytest.UsageError(f"--shard {spec!r}: expected K/N with 1 <= K <= N")
+    return k, n
+
+
+def pytest_configure(config) -> None:
+    _shard(config)
+
+
+def pytest_collection_modifyitems(config, items) -> None:
+    shard = _shard(config)
+    if shard is None:
+        return
+    k, n = shard
+    files = sorted({item.nodeid.split("::")[0] for item in items})
+    mine = set(files[k - 1::n])
+    config.hook.pytest_deselected(items=[item for item in items if item.nodeid.split("::")[0] not in mine])
+    items[:] = [item for item in items if item.nodeid.split("::")[0] in mine]
