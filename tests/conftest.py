@@ -139,7 +139,7 @@ def assert_completed(proc: subprocess.CompletedProcess, run_dir: str | None = No
 # --------------------------------------------------------------------------- shards
 def pytest_addoption(parser) -> None:
     parser.addoption("--shard", default=None, metavar="K/N",
-                     help="run only the test files of shard K of N (files dealt out in turn, sorted by name); "
+                     help="run only the test files of shard K of N (whole files, balanced by their number of tests); "
                           "tests/parallel_tier.py runs the N shards side by side")
 
 
@@ -165,7 +165,13 @@ def pytest_collection_modifyitems(config, items) -> None:
     if shard is None:
         return
     k, n = shard
-    files = sorted({item.nodeid.split("::")[0] for item in items})
-    mine = set(files[k - 1::n])
+    counts: dict[str, int] = {}
+    for item in items:
+        counts[item.nodeid.split("::")[0]] = counts.get(item.nodeid.split("::")[0], 0) + 1
+    load, owner = [0] * n, {}
+    for f in sorted(counts, key=lambda f: (-counts[f], f)):  # largest files first, each to the lightest shard
+        owner[f] = load.index(min(load))
+        load[owner[f]] += counts[f]
+    mine = {f for f, o in owner.items() if o == k - 1}
     config.hook.pytest_deselected(items=[item for item in items if item.nodeid.split("::")[0] not in mine])
     items[:] = [item for item in items if item.nodeid.split("::")[0] in mine]

@@ -2,7 +2,7 @@
 
     python tests/parallel_tier.py [-n 2] [pytest args ...]
 
-Each process runs one shard (``--shard K/N``, conftest.py: whole test files dealt out in turn),
+Each process runs one shard (``--shard K/N``, conftest.py: whole test files, balanced by their number of tests),
 its output kept in a file; a line is printed as each shard ends, then the output of every shard
 that failed and each shard's summary line. The exit code is the first non-zero one.
 """
