@@ -160,6 +160,7 @@ def pytest_configure(config) -> None:
     _shard(config)
 
 
+@pytest.hookimpl(trylast=True)  # after -m / -k have deselected theirs
 def pytest_collection_modifyitems(config, items) -> None:
     shard = _shard(config)
     if shard is None:
