@@ -12,6 +12,7 @@ import logging
 import os
 import subprocess
 import sys
+from collections import Counter
 from typing import Any, Mapping
 
 import pytest
@@ -135,7 +136,6 @@ def assert_completed(proc: subprocess.CompletedProcess, run_dir: str | None = No
         assert read_run(run_dir)["status"] == "COMPLETED", msg
 
 
-
 # --------------------------------------------------------------------------- shards
 def pytest_addoption(parser) -> None:
     parser.addoption("--shard", default=None, metavar="K/N",
@@ -166,13 +166,12 @@ def pytest_collection_modifyitems(config, items) -> None:
     if shard is None:
         return
     k, n = shard
-    counts: dict[str, int] = {}
-    for item in items:
-        counts[item.nodeid.split("::")[0]] = counts.get(item.nodeid.split("::")[0], 0) + 1
+    files = [item.nodeid.split("::")[0] for item in items]
+    counts = Counter(files)
     load, owner = [0] * n, {}
     for f in sorted(counts, key=lambda f: (-counts[f], f)):  # largest files first, each to the lightest shard
         owner[f] = load.index(min(load))
         load[owner[f]] += counts[f]
-    mine = {f for f, o in owner.items() if o == k - 1}
-    config.hook.pytest_deselected(items=[item for item in items if item.nodeid.split("::")[0] not in mine])
-    items[:] = [item for item in items if item.nodeid.split("::")[0] in mine]
+    keep = [owner[f] == k - 1 for f in files]
+    config.hook.pytest_deselected(items=[item for item, kept in zip(items, keep) if not kept])
+    items[:] = [item for item, kept in zip(items, keep) if kept]
