@@ -2,7 +2,8 @@
 
 One episode per env per round, in lockstep; t_env advances by the transitions collected; a
 worker that dies or raises ends the run with ``EnvWorkerError`` within seconds, never a hang;
-MaMuJoCo Swimmer envs are built in parallel worker processes.
+MaMuJoCo Swimmer envs are built in parallel worker processes, and with ``env_processes: false``
+in the runner's own process, giving the same episodes.
 """
 from __future__ import annotations
 
@@ -16,6 +17,7 @@ from collections import defaultdict
 
 import numpy as np
 import pytest
+import torch
 
 from decomarl.registry import controllers, load_components, runners
 from decomarl.runners.vec_env import EnvWorkerError, SubprocVecEnv
@@ -208,7 +210,7 @@ def test_env_construction_error_in_a_worker_is_reported():
 
 def test_swimmer_builds_and_steps_in_two_workers():
     with deadline(DEADLINE_S):
-        runner = make_runner("jad3", "swimmer", **{"env_args.max_episode_steps": 25})
+        runner = make_runner("jad3", "swimmer", env_processes=True, **{"env_args.max_episode_steps": 25})
     try:
         info = runner.info
         assert (info.n_agents, info.n_actions, info.episode_limit) == (2, 2, 25)
@@ -230,3 +232,29 @@ def test_swimmer_builds_and_steps_in_two_workers():
     finally:
         with deadline(DEADLINE_S):
             runner.close()
+
+
+def test_envs_in_this_process_give_the_episodes_of_worker_processes():
+    """``env_processes: false`` steps the same envs one after another here: the same chunk,
+    returns and t_env as in worker processes, and no workers."""
+    out = {}
+    for in_workers in (True, False):
+        torch.manual_seed(0)
+        with deadline(DEADLINE_S):
+            runner = make_runner("jad3", "swimmer", env_processes=in_workers, **{"env_args.max_episode_steps": 25})
+        try:
+            assert isinstance(runner.vec, SubprocVecEnv) == in_workers
+            assert len(runner.vec.procs if in_workers else runner.vec.envs) == 2
+            torch.manual_seed(1)
+            with deadline(DEADLINE_S):
+                rounds = [runner.run() for _ in range(2)]
+            out[in_workers] = (rounds, runner.t_env)
+        finally:
+            with deadline(DEADLINE_S):
+                runner.close()
+    (workers, t_w), (here, t_h) = out[True], out[False]
+    assert t_w == t_h == 100
+    for (cw, rw), (ch, rh) in zip(workers, here):
+        assert rw == rh and rw[0] != rw[1]
+        for field in ("obs", "state", "actions", "reward", "terminated", "next_obs", "next_state", "return_to_go"):
+            np.testing.assert_array_equal(getattr(cw, field), getattr(ch, field), err_msg=field)

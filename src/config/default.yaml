@@ -5,7 +5,8 @@
 # --- components (names from the registries) ---
 runner: episode          # str | runner: episode (one env, whole episodes) or parallel (transitions, batch_size_run envs)
 mac: discrete            # str | controller
-batch_size_run: 1        # int [1, 256] | envs collecting in parallel (each in its own process when > 1)
+batch_size_run: 1        # int [1, 256] | envs collecting in parallel (each in its own process when > 1 and env_processes)
+env_processes: true      # bool | with batch_size_run > 1: each env in its own worker process (answers bounded by env_step_timeout); false: all stepped in this process one after another, the same episodes without IPC (cheaper when a run has one core: docs/performance.md)
 single_agent_view: false  # bool | one agent: global state in, the whole action out (TD3/DQN baselines)
 plugins: []              # strs | modules to import first, e.g. [my_pkg.my_learner]: they may register components
 

@@ -17,7 +17,7 @@ from .loader import ConfigError, build_config, command_line_values, flatten, sch
 
 MAY_CHANGE = frozenset({
     "resume", "t_max", "use_tqdm", "use_tensorboard", "local_results_path", "observers", "sql_url", "mongo_url",
-    "env_step_timeout", "save_model", "save_model_interval", "save_buffer", "log_interval", "keep_freed_memory",
+    "env_step_timeout", "env_processes", "save_model", "save_model_interval", "save_buffer", "log_interval", "keep_freed_memory",
     "torch_threads", "test_interval", "seeds_parallel",
     "device",  # another device: the same maths, other float rounding
 })

@@ -1,8 +1,9 @@
 """Collects transitions from ``batch_size_run`` envs in lockstep, one episode per env per round,
 each with its discounted return-to-go (γ = ``gamma``) once its episode has ended.
 
-With more than one env each runs in its own worker process; a single env runs in this
-process (no IPC per step). Test episodes run in this process, one env per fixed seed, all
+With more than one env each runs in its own worker process (``env_processes: false``: all in
+this process, one after another, the same episodes); a single env runs in this process (no IPC
+per step). Test episodes run in this process, one env per fixed seed, all
 in lockstep so the actor does one batched forward per step.
 """
 from __future__ import annotations
@@ -37,15 +38,15 @@ def returns_to_go(rewards: list[np.ndarray], ids: list[np.ndarray], n_envs: int,
 class ParallelRunner:
     collects = "transition"  # contracts.Runner: transitions of batch_size_run envs per round
     # key_readers: the config keys it reads
-    reads_keys = frozenset({"batch_size_run", "env_step_timeout", "train_seeding", "test_seed", "test_seeding",
+    reads_keys = frozenset({"batch_size_run", "env_processes", "env_step_timeout", "train_seeding", "test_seed", "test_seeding",
         "exploration_clock", "obs_history", "gamma"})
     def __init__(self, cfg: Any) -> None:
         self.cfg = cfg
         self.n_envs = int(cfg.batch_size_run)
-        if self.n_envs > 1:
+        if self.n_envs > 1 and cfg.env_processes:
             self.vec: Any = SubprocVecEnv(cfg.to_dict(), self.n_envs, cfg.plugins, float(cfg.env_step_timeout))
         else:
-            self.vec = InProcessVecEnv([make_env(cfg)])
+            self.vec = InProcessVecEnv([make_env(cfg) for _ in range(self.n_envs)])
         self.test_vec = InProcessVecEnv([make_env(cfg, test=True) for _ in range(int(cfg.test_nepisode))])
         self.info: EnvInfo = self.vec.info()
         self.k = int(cfg.obs_history)
