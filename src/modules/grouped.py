@@ -113,9 +113,11 @@ def _gru_update(gi: torch.Tensor, gh: torch.Tensor, h: torch.Tensor) -> torch.Te
     r, z = σ(gi_rz + gh_rz); n = tanh(gi_n + r ⊙ gh_n); h' = (1 − z) ⊙ n + z ⊙ h = lerp(n, h, z).
     Six ops a step (r and z in one sigmoid, ``addcmul``, ``lerp``): 1.1x faster QMIX live updates
     than the equations written term by term."""
-    two = 2 * h.shape[-1]
-    r, z = torch.sigmoid(gi[..., :two] + gh[..., :two]).chunk(2, dim=-1)
-    n = torch.tanh(torch.addcmul(gi[..., two:], r, gh[..., two:]))
+    blocks = [2 * h.shape[-1], h.shape[-1]]  # split, not slices: a slice's backward zero-fills a full-size gradient
+    gi_rz, gi_n = gi.split(blocks, dim=-1)
+    gh_rz, gh_n = gh.split(blocks, dim=-1)
+    r, z = torch.sigmoid(gi_rz + gh_rz).chunk(2, dim=-1)
+    n = torch.tanh(torch.addcmul(gi_n, r, gh_n))
     return torch.lerp(n, h, z)
 
 
