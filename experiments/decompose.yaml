@@ -26,9 +26,9 @@ with:
   log_interval: 10000
   save_model_interval: 100000
 backend:
-  local: {parallel: 1}
-  slurm: {time: "24:00:00", cpus_per_task: 2}
-  ray: {num_cpus_per_run: 2}
+  local: {parallel: 2}
+  slurm: {time: "24:00:00", cpus_per_task: 1}
+  ray: {num_cpus_per_run: 1}
 summary: {group_by: [env_args.id, env_args.partition]}
 plots:
   - {name: decompose, metric: test_return_mean, group_by: [config, env_args.partition]}

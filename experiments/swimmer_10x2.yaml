@@ -9,9 +9,9 @@ description: >-
 seeds: [1, 2, 3, 4, 5]
 t_max: 4000000
 backend:
-  local: {parallel: 1}
-  slurm: {time: "48:00:00", cpus_per_task: 2}
-  ray: {num_cpus_per_run: 2}
+  local: {parallel: 2}
+  slurm: {time: "48:00:00", cpus_per_task: 1}
+  ray: {num_cpus_per_run: 1}
 summary: {threshold: 400}
 plots:
   - {metric: test_return_mean, group_by: [config]}
