@@ -33,3 +33,26 @@ def full_length_batch(exp: Any, batch_size: int = 20):
         b = exp.buffer.sample(batch_size)
         if b.max_t == limit:
             return b
+
+
+def main_py_wall(config: str, env_config: str, overrides: list[str], out: str, cores: str = "all") -> float:
+    """Wall-clock seconds of one ``python src/main.py`` command (start-up, training, tests), its
+    run dirs under ``out``, no checkpoints, events or progress bar; ``cores``: a CPU list for
+    ``taskset`` or ``all``. Exits with the command's stderr tail if it fails."""
+    import os
+    import subprocess
+    import sys
+    import time
+    from pathlib import Path
+    main_py = Path(__file__).resolve().parents[1] / "src" / "main.py"
+    cmd = [sys.executable, str(main_py), f"--config={config}", f"--env-config={env_config}", "with", *overrides,
+           "use_tqdm=False", "use_tensorboard=False", "save_model=False", f"local_results_path={out}"]
+    if cores != "all":
+        cmd = ["taskset", "-c", cores, *cmd]
+    t = time.perf_counter()
+    proc = subprocess.run(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+                          env={**os.environ, "OMP_NUM_THREADS": "1"})
+    wall = time.perf_counter() - t
+    if proc.returncode:
+        sys.exit(f"command failed (rc {proc.returncode}): {' '.join(cmd)}\n{proc.stderr[-2000:]}")
+    return wall

@@ -14,30 +14,17 @@ import argparse
 import os
 import shutil
 import statistics
-import subprocess
 import sys
 import tempfile
-import time
-from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from _common import main_py_wall  # noqa: E402
 
 
 def one_run(args: argparse.Namespace, in_workers: bool, out: str) -> float:
     """Wall-clock seconds of one whole run (start-up, training, tests) with ``env_processes``."""
-    cmd = [sys.executable, str(ROOT / "src" / "main.py"), f"--config={args.config}",
-           f"--env-config={args.env_config}", "with", f"t_max={args.t_max}", f"env_processes={in_workers}",
-           "seed=1", "use_tqdm=False", "use_tensorboard=False", "save_model=False",
-           f"local_results_path={out}", *args.overrides]
-    if args.cores != "all":
-        cmd = ["taskset", "-c", args.cores, *cmd]
-    t = time.perf_counter()
-    proc = subprocess.run(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
-                          env={**os.environ, "OMP_NUM_THREADS": "1"})
-    wall = time.perf_counter() - t
-    if proc.returncode:
-        sys.exit(f"run failed (rc {proc.returncode}): {' '.join(cmd)}\n{proc.stderr[-2000:]}")
-    return wall
+    return main_py_wall(args.config, args.env_config, [f"t_max={args.t_max}", f"env_processes={in_workers}", "seed=1",
+                        *args.overrides], out, args.cores)
 
 
 def main() -> None:

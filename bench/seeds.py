@@ -15,29 +15,18 @@ import argparse
 import math
 import os
 import shutil
-import subprocess
 import sys
 import tempfile
-import time
-from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from _common import main_py_wall  # noqa: E402
 
 
 def command_wall(args: argparse.Namespace, k: int, parallel: int, in_workers: bool, out: str) -> float:
     """Wall-clock seconds of one ``seeds=[1..k]`` command."""
     seeds = ",".join(str(s) for s in range(1, k + 1))
-    cmd = [sys.executable, str(ROOT / "src" / "main.py"), f"--config={args.config}", f"--env-config={args.env_config}",
-           "with", f"seeds=[{seeds}]", f"seeds_parallel={parallel}", f"env_processes={in_workers}",
-           f"t_max={args.t_max}", "use_tqdm=False", "use_tensorboard=False", "save_model=False",
-           f"local_results_path={out}"]
-    t = time.perf_counter()
-    proc = subprocess.run(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
-                          env={**os.environ, "OMP_NUM_THREADS": "1"})
-    wall = time.perf_counter() - t
-    if proc.returncode:
-        sys.exit(f"command failed (rc {proc.returncode}): {' '.join(cmd)}\n{proc.stderr[-2000:]}")
-    return wall
+    return main_py_wall(args.config, args.env_config, [f"seeds=[{seeds}]", f"seeds_parallel={parallel}",
+                        f"env_processes={in_workers}", f"t_max={args.t_max}"], out)
 
 
 def main() -> None:
