@@ -33,7 +33,8 @@ RUN_KEYS = frozenset({
     "use_tensorboard", "use_tqdm", "local_results_path", "observers", "sql_url", "mongo_url", "wandb_project",
     "wandb_entity", "wandb_group", "wandb_mode", "device", "torch_threads", "keep_freed_memory",
 })
-NEUTRAL: dict[str, Any] = {"batch_size_run": 1}  # one env: what a runner without parallel envs does
+# one env, stepped in this process: what a runner without parallel envs does
+NEUTRAL: dict[str, Any] = {"batch_size_run": 1, "env_processes": False}
 
 # the config key naming each kind of component a run chooses (the buffer is the learner's)
 CHOICE_KEYS: dict[str, Registry] = {"env": envs, "runner": runners, "mac": controllers, "learner": learners,
