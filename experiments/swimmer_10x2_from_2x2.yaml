@@ -19,7 +19,7 @@ backend:
   local: {parallel: 2}
   slurm: {time: "48:00:00", cpus_per_task: 1}
   ray: {num_cpus_per_run: 1}
-summary: {threshold: 400}
+summary: {threshold: [200, 400, 500]}
 plots:
   - {name: from_2x2, metric: test_return_mean, steps: [finetune_10x2, scratch_10x2]}
 steps:

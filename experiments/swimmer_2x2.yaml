@@ -12,7 +12,7 @@ backend:
   local: {parallel: 2}
   slurm: {time: "24:00:00", cpus_per_task: 1}
   ray: {num_cpus_per_run: 1}
-summary: {threshold: 200}
+summary: {threshold: [100, 200, 250]}
 plots:
   - {metric: test_return_mean, group_by: [config]}
 steps:

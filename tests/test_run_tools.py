@@ -24,11 +24,22 @@ def _run(root, rid: int, seed: int, update: str, steps: list[int], values: list[
 
 def test_summarise_run_reads_final_best_first_reach_and_wall(tmp_path):
     d = _run(tmp_path, 1, 7, "individual", [0, 5000, 10000, 15000], [-15.0, 91.0, 95.5, 80.0], 125)
-    r = summarise.summarise_run(d, threshold=90.0)
-    assert (r["seed"], r["final"], r["best"], r["first_reach"], r["t_env"]) == (7, 80.0, 95.5, 5000, 15000)
+    r = summarise.summarise_run(d, thresholds=(90.0, 95.0, 99.0))
+    assert (r["seed"], r["final"], r["best"], r["first_reach"], r["t_env"]) == (7, 80.0, 95.5, (5000, 10000, None), 15000)
     assert r["last5"] == pytest.approx((-15.0 + 91.0 + 95.5 + 80.0) / 4)
     assert r["wall_s"] == pytest.approx(125.0)
-    assert summarise.summarise_run(d, threshold=99.0)["first_reach"] is None
+    assert summarise.summarise_run(d)["first_reach"] == (5000,)  # the default threshold, 90
+
+
+def test_several_thresholds_give_a_column_each_and_their_counts(tmp_path, capsys):
+    _run(tmp_path, 1, 1, "individual", [0, 5000, 10000], [10.0, 210.0, 450.0], 60)
+    _run(tmp_path, 2, 2, "individual", [0, 5000, 10000], [30.0, 150.0, 220.0], 60)
+    summarise.main([str(tmp_path), "--threshold", "200", "400", "--markdown"])
+    md = capsys.readouterr().out.splitlines()
+    assert md[0] == "| run | seed | status | final | last5 | best | first>=200 | first>=400 | t_env | wall_s |"
+    assert md[2].endswith("| 450.00 | 5000 | 10000 | 10000 | 60 |")
+    assert md[3].endswith("| 220.00 | 10000 | - | 10000 | 60 |")
+    assert md[4].startswith("| mean of 2 |") and "| 2/2 | 1/2 |" in md[4]
 
 
 def test_group_by_splits_runs_of_one_folder(tmp_path, capsys):

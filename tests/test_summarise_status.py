@@ -50,7 +50,7 @@ def test_a_resumed_run_shows_its_resumes_and_its_running_time_only(tmp_path, cap
     d = _run(tmp_path, 1, "COMPLETED", [0.0, 95.0],
              {"resumes": [{"time": "2026-12-13T10:07:00.000000", "after_status": "INTERRUPTED",
                            "stopped": "2026-12-13T10:02:00.000000"}]})
-    row = summarise.summarise_run(d, threshold=90.0)
+    row = summarise.summarise_run(d, thresholds=(90.0,))
     assert row["wall_s"] == pytest.approx(300.0) and row["resumes"] == 1
     assert summarise.status_label(row) == "COMPLETED +1 resume"
     summarise.main([str(tmp_path)])

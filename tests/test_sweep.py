@@ -148,6 +148,9 @@ def test_bad_input_is_one_line_before_any_run(tmp_path, capsys):
      "backend.slurm.time: expected a string .quote a H:M:S time"),
     ({"seeds": [1], "seeds_per_job": 0, "steps": [{"name": "a", "config": "qmix", "env_config": "pistonball"}]},
      "seeds_per_job: expected an integer >= 1, got 0"),
+    ({"seeds": [1], "summary": {"threshold": [200, "high"]},
+      "steps": [{"name": "a", "config": "qmix", "env_config": "pistonball"}]},
+     "summary.threshold: expected a number or a list of numbers, got .200, 'high'."),
 ])
 def test_bad_recipes_name_file_and_key(tmp_path, recipe, needle):
     path = tmp_path / "study.yaml"
@@ -263,6 +266,7 @@ def test_a_recipe_step_starts_from_the_run_dirs_of_an_earlier_step(tmp_path):
                  "log_interval": 300, "use_tensorboard": False},
         "backend": {"local": {"parallel": 2}},
         "plots": [{"metric": "test_return_mean", "group_by": ["env_args.n_pistons"]}],
+        "summary": {"threshold": [-1000, 1000]},
         "steps": [{"name": "train", "config": "qmix", "env_config": "pistonball"},
                   {"name": "evaluate", "config": "qmix", "env_config": "pistonball",
                    "with": {"env_args.n_pistons": 4, "transfer_from": "@train", "evaluate": True}}]}))
@@ -285,6 +289,7 @@ def test_a_recipe_step_starts_from_the_run_dirs_of_an_earlier_step(tmp_path):
     assert "## train: qmix on pistonball" in summary and "## evaluate: qmix on pistonball" in summary
     assert f"| {trains[0]} | 1 |" in summary and f"| {trains[1]} | 2 |" in summary
     assert f"| {manifest['evaluate/2']['run_dirs'][0]} | 2 |" in summary
+    assert "| first>=-1000 | first>=1000 |" in summary and "| 2/2 | 0/2 |" in summary  # a column per threshold
     if "decomarl.studies.plot is not installed" not in proc.stderr:
         assert (out / "test_return_mean.png").stat().st_size > 0, proc.stderr
     assert "decomarl experiment: all 3 runs COMPLETED" in proc.stdout

@@ -119,7 +119,7 @@ def write_summary(recipe: Recipe, manifest: Manifest, out: str) -> str:
     """``<out>/summary.md``: per step, ``decomarl.studies.summarise``'s Markdown table of its runs."""
     from . import summarise
 
-    threshold = str(recipe.summary.get("threshold", 90.0))
+    thresholds = [str(t) for t in recipe.summary["threshold"]]
     parts = [f"# {recipe.name}", "", recipe.description, ""] if recipe.description else [f"# {recipe.name}", ""]
     for step in recipe.steps:
         dirs = manifest.run_dirs([step.name])
@@ -128,7 +128,7 @@ def write_summary(recipe: Recipe, manifest: Manifest, out: str) -> str:
             parts += ["No run dirs.", ""]
             continue
         group_by = list(dict.fromkeys([k for k, _ in step.grid] + list(recipe.summary.get("group_by") or [])))
-        args = [*dirs, "--markdown", "--threshold", threshold, *(["--group-by", *group_by] if group_by else [])]
+        args = [*dirs, "--markdown", "--threshold", *thresholds, *(["--group-by", *group_by] if group_by else [])]
         buf = io.StringIO()
         try:
             with contextlib.redirect_stdout(buf):

@@ -1,8 +1,8 @@
 """Summarise Sacred runs: ``python -m decomarl summarise results/sacred/pistonball/qmix [...]``.
 
 Prints one row per run (seed, final test return, mean of the last 5 tests, best, the first test
-step reaching ``--threshold``, wall-clock), then the mean over runs (its threshold column: how many
-runs reached it) and the standard deviation over runs (ddof 0, numpy's default). ``--group-by actor_update``
+step reaching each ``--threshold``, e.g. ``--threshold 200 400 500``, wall-clock), then the mean
+over runs (its threshold columns: how many runs reached each) and the standard deviation over runs (ddof 0, numpy's default). ``--group-by actor_update``
 adds a column per config key and a mean per distinct value (e.g. JAD3 individual vs joint,
 which share one run folder); a key that older runs predate shows as ``(unset)`` there.
 ``--last actor_saturated critic_loss`` adds the last logged value of those metrics.
@@ -19,7 +19,7 @@ import os
 import sys
 import time  # noqa: F401 - read_json's retry wait (tests patch summarise.time.sleep)
 from datetime import datetime
-from typing import Any
+from typing import Any, Sequence
 
 import numpy as np
 
@@ -43,13 +43,15 @@ PROG = "decomarl summarise"
 UNSET = "(unset)"
 
 
-def summarise_run(path: str, threshold: float, group_by: list[str] = (), last: list[str] = ()) -> dict[str, Any]:
+def summarise_run(path: str, thresholds: Sequence[float] = (90.0,), group_by: Sequence[str] = (),
+                  last: Sequence[str] = ()) -> dict[str, Any]:
+    """One run's row; ``first_reach``: per threshold, the first test step at or above it (None: never)."""
     metrics = read_json(os.path.join(path, "metrics.json"))
     config = read_json(os.path.join(path, "config.json"))
     run = read_json(os.path.join(path, "run.json"))
     test = metrics.get("test_return_mean", {"steps": [], "values": []})
     steps, values = test["steps"], test["values"]
-    reached = next((s for s, v in zip(steps, values) if v >= threshold), None)
+    reached = tuple(next((s for s, v in zip(steps, values) if v >= th), None) for th in thresholds)
     resumes = run.get("resumes", [])
     return {"run": path, "seed": config.get("seed"), "status": run.get("status"), "resumes": len(resumes),
             "wall_s": wall_clock(run),
@@ -90,14 +92,14 @@ def config_value(config: dict, key: str) -> Any:
 
 def group_stats(rows: list[dict[str, Any]]) -> dict[tuple, dict[str, Any]]:
     """Per distinct ``group`` value, in first-seen order: the run count ``n``, how many ``reached``
-    the threshold, and the ``mean`` and ``std`` (ddof 0) of final / last5 / best / wall-clock."""
+    each threshold, and the ``mean`` and ``std`` (ddof 0) of final / last5 / best / wall-clock."""
     groups: dict[tuple, list[dict[str, Any]]] = {}
     for r in rows:
         groups.setdefault(r["group"], []).append(r)
     out = {}
     for g, rs in groups.items():
         walls = [r["wall_s"] for r in rs if r["wall_s"] is not None]
-        out[g] = {"n": len(rs), "reached": sum(r["first_reach"] is not None for r in rs),
+        out[g] = {"n": len(rs), "reached": [sum(f is not None for f in fs) for fs in zip(*(r["first_reach"] for r in rs))],
                   **{name: {**{k: float(stat([r[k] for r in rs])) for k in ("final", "last5", "best")},
                             "wall_s": float(stat(walls)) if walls else None}
                      for name, stat in (("mean", np.mean), ("std", np.std))}}
@@ -107,7 +109,8 @@ def group_stats(rows: list[dict[str, Any]]) -> dict[tuple, dict[str, Any]]:
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("paths", nargs="+", help="run dirs or folders of runs (e.g. results/sacred/pistonball/qmix)")
-    ap.add_argument("--threshold", type=float, default=90.0, help="test return whose first reach is reported")
+    ap.add_argument("--threshold", type=float, nargs="+", default=[90.0], metavar="RETURN",
+                    help="test returns whose first reach is reported (one column each)")
     ap.add_argument("--group-by", nargs="+", default=[], metavar="KEY",
                     help="config keys (dotted for nested) to split the runs by")
     ap.add_argument("--last", nargs="+", default=[], metavar="METRIC",
@@ -131,16 +134,16 @@ def main(argv: list[str] | None = None) -> None:
     for i, key in enumerate(args.last):
         if rows and all(r["last"][i] is None for r in rows):
             raise ToolError(f"--last {key}: no run logged it")
-    header = ["run", *args.group_by, "seed", "status", "final", "last5", "best", f"first>={args.threshold:g}", "t_env", "wall_s",
-              *args.last]
+    header = ["run", *args.group_by, "seed", "status", "final", "last5", "best",
+              *(f"first>={th:g}" for th in args.threshold), "t_env", "wall_s", *args.last]
     table = [[r["run"], *r["group"], str(r["seed"]), status_label(r), f"{r['final']:.2f}", f"{r['last5']:.2f}", f"{r['best']:.2f}",
-              str(r["first_reach"] or "-"), str(r["t_env"]), _wall(r["wall_s"]),
+              *(str(f or "-") for f in r["first_reach"]), str(r["t_env"]), _wall(r["wall_s"]),
               *("-" if v is None else f"{v:.3g}" for v in r["last"])] for r in rows]
     counted = rows if args.include_partial else [r for r in rows if r["status"] == "COMPLETED"]
     for g, st in group_stats(counted).items():
         for name, m in (("mean", st["mean"]), ("std", st["std"])):
             table.append([f"{name} of {st['n']}", *g, "", "", f"{m['final']:.2f}", f"{m['last5']:.2f}", f"{m['best']:.2f}",
-                          f"{st['reached']}/{st['n']}" if name == "mean" else "", "", _wall(m["wall_s"]),
+                          *(f"{k}/{st['n']}" if name == "mean" else "" for k in st["reached"]), "", _wall(m["wall_s"]),
                           *[""] * len(args.last)])
     print(format_table(header, table, args.markdown))
     left_out = len(rows) - len(counted)

@@ -10,7 +10,7 @@
     backend:                       # defaults under the command line's flags
       local: {parallel: 2}
       slurm: {time: "12:00:00", cpus_per_task: 1}   # quote times: YAML reads 12:00:00 as 43200
-    summary: {group_by: [actor_update], threshold: 90}
+    summary: {group_by: [actor_update], threshold: 90}   # or threshold: [200, 400, 500]: a column each
     plots:
       - {metric: test_return_mean, group_by: [config, actor_update]}   # decomarl.studies.plot --group-by
     steps:
@@ -164,6 +164,11 @@ def load_recipe(path: str, seeds: list[int] | None = None, cli_updates: list[str
             except SweepError as e:
                 raise SweepError(f"{path}: backend.{name}.{key}: {str(e).split(': ', 1)[1]}") from None
     summary = _keys(f"{path}: summary", raw.get("summary") or {}, SUMMARY)
+    thresholds = summary.get("threshold", 90.0)
+    thresholds = thresholds if isinstance(thresholds, list) else [thresholds]
+    if not thresholds or any(isinstance(t, bool) or not isinstance(t, (int, float)) for t in thresholds):
+        raise SweepError(f"{path}: summary.threshold: expected a number or a list of numbers, got {summary['threshold']!r}")
+    summary["threshold"] = [float(t) for t in thresholds]
     plots = raw.get("plots") or []
     if not isinstance(plots, list):
         raise SweepError(f"{path}: plots: expected a list of {{metric, group_by, steps, name}}")
