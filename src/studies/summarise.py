@@ -2,8 +2,8 @@
 
 Prints one row per run (seed, final test return, mean of the last 5 tests, best, the first test
 step reaching each ``--threshold``, e.g. ``--threshold 200 400 500``, wall-clock), then the mean
-over runs (its threshold columns: how many runs reached each) and the standard deviation over runs (ddof 0, numpy's default). ``--group-by actor_update``
-adds a column per config key and a mean per distinct value (e.g. JAD3 individual vs joint,
+over runs (its threshold columns: how many runs reached each) and the standard deviation over
+runs (ddof 0, numpy's default). ``--group-by actor_update`` adds a column per config key and a mean per distinct value (e.g. JAD3 individual vs joint,
 which share one run folder); a key that older runs predate shows as ``(unset)`` there.
 ``--last actor_saturated critic_loss`` adds the last logged value of those metrics.
 
