@@ -236,22 +236,20 @@ def test_learner_td_lambda_zero_is_the_one_step_target(monkeypatch, alg):
 # --- learning ------------------------------------------------------------------------------------
 # As tests/test_learning_discrete.py: 4000 env steps (ε 1 -> 0.05 over 2000), batch 8, soft targets
 # τ 0.05, greedy test on the 25 test seeds; the thesis's TransfQMIX (recurrent mixer, TD(λ 0.6),
-# clip 500) but lr 1e-3 instead of 5e-4 (too few updates in 4k steps). 4k steps is enough only for
-# some seeds, and which ones is a matter of float rounding: two runs whose updates differ only at
-# rounding level (1e-7 relative) part after some tens of updates. Greedy test returns measured
-# with updates over every padded step: seeds 1–4: 97.4 (lr 5e-4: 88.6), 56.3 (the 'all down'
-# policy, also with standardise_rewards; lr 5e-4: 53.1), 22.4, 26.7; the constant-token mixer
-# (transf_mixer_recurrent false) at lr 1e-3: seeds 1/2/3 95.8 / 46.6 / 56.3. With updates over the
-# live steps only (the same losses to float rounding): seeds 1–7: 25.9, 24.0, 35.3, 63.5, 13.4,
-# 62.7, 96.8. So this test checks that the implementation can learn, not that it learns fast or
-# on every seed: it runs seed 7.
-
+# clip 500) but lr 1e-3 instead of 5e-4 and two updates per episode (too few updates in 4k steps
+# otherwise). With one update per episode 4k steps is enough only for some seeds, and which ones
+# is a matter of float rounding (two runs whose updates differ at rounding level part after some
+# tens of updates): seeds 1–7 gave 25.9, 24.0, 35.3, 63.5, 13.4, 62.7, 96.8, one of seven above the
+# threshold (69.5: halfway from the random policy's 42.0 to 97). With two updates per episode
+# (`updates_per_round: 2`) seeds 1–6 give 96.6, 92.4, 92.2, 96.3, 66.5, 97.2: five of six, so a
+# change at rounding level no longer decides the outcome. The test runs seed 1.
 N_PISTONS = 5
 TEST_SEEDS = range(1_000_000, 1_000_025)
 LEARN = {
     "env_args.n_pistons": N_PISTONS, "t_max": 4000, "epsilon_anneal_time": 2000, "batch_size": 8,
     "target_update_mode": "soft", "target_tau": 0.05, "test_interval": 4000, "log_interval": 4000,
-    "save_model": False, "use_tensorboard": False, "use_tqdm": False, "seed": 7, "lr": 0.001,
+    "save_model": False, "use_tensorboard": False, "use_tqdm": False, "seed": 1, "lr": 0.001,
+    "updates_per_round": 2,
     "obs_last_action": True,  # the saved configuration has none; with it this 4k-step run is surer
 }
 
