@@ -75,6 +75,15 @@ def test_lines_are_the_runs_and_their_mean(tmp_path, capsys):
     ind = np.array(vals["individual"])
     assert band.min() == pytest.approx((ind.mean(0) - ind.std(0)).min())
     assert band.max() == pytest.approx((ind.mean(0) + ind.std(0)).max())
+
+
+def test_symlog_sets_only_the_named_metrics_axis(tmp_path):
+    _jad3_fixture(tmp_path)
+    runs = plot.load_runs([str(tmp_path)])
+    fig = plot.build_figure(runs, ["actor_update"], ["test_return_mean", "test_ep_length_mean"],
+                            symlog=["test_ep_length_mean"])
+    assert [ax.get_yscale() for ax in fig.axes[:2]] == ["linear", "symlog"]
+    assert fig.axes[1].yaxis.get_transform().linthresh == 1.0
     assert "±1 std" in fig.legends[0].get_title().get_text()
 
     out = tmp_path / "figs" / "fig.png"
@@ -215,6 +224,7 @@ def test_stratified_bootstrap_ci_contains_the_iqm_and_is_seeded():
     (["{root}", "--out", "{root}/adir.png"], ["--out", "cannot write", "adir.png"]),
     (["{root}", "--out", "{root}/fig.jpg"], ["--out", "fig.jpg", ".png"]),
     (["{root}", "--last-n", "0", "--aggregate"], ["--last-n", "0"]),
+    (["{root}", "--symlog", "q_taken_mean"], ["--symlog q_taken_mean", "--metric"]),
     (["{failed}"], ["no runs to plot", "--include-partial"]),
 ])
 def test_bad_input_gives_one_line_and_exit_code_2(tmp_path, capsys, args, words):

@@ -200,10 +200,12 @@ def _steps_label(x: float, _pos: Any = None) -> str:
 
 def build_figure(runs: Sequence[Run], group_by: Sequence[str], metrics: Sequence[str], band: str = "std",
                  aggregate: bool = False, last_n: int = 1, reps: int = 2000, seed: int = 0,
-                 title: str | None = None) -> Any:
+                 title: str | None = None, symlog: Sequence[str] = ()) -> Any:
     """The matplotlib ``Figure``: one learning-curve Axes per metric (``fig.axes[:len(metrics)]``),
     then, with ``aggregate``, one IQM Axes per metric. In a curve Axes each group draws its runs
-    (``Line2D`` gid ``run:<run dir>``) and then its mean (gid ``mean:<label>``)."""
+    (``Line2D`` gid ``run:<run dir>``) and then its mean (gid ``mean:<label>``). The metrics in
+    ``symlog`` get a symmetric-log y axis (linear within ±1), for values that span orders of
+    magnitude and both signs (e.g. a critic's Q estimates)."""
     from matplotlib.figure import Figure
     from matplotlib.lines import Line2D
     from matplotlib.ticker import FuncFormatter
@@ -216,6 +218,9 @@ def build_figure(runs: Sequence[Run], group_by: Sequence[str], metrics: Sequence
     for m in metrics:
         if m not in available:
             raise PlotError(f"--metric {m}: no run logged it; available: {', '.join(available)}")
+    for m in symlog:
+        if m not in metrics:
+            raise PlotError(f"--symlog {m}: not among the plotted metrics ({', '.join(metrics)}); add it to --metric")
     groups = group_runs(runs, group_by)
     labels = dict(zip(groups, group_labels(list(groups), group_by)))
     colours = {g: f"C{i % 10}" for i, g in enumerate(groups)}
@@ -244,6 +249,8 @@ def build_figure(runs: Sequence[Run], group_by: Sequence[str], metrics: Sequence
                 ax.fill_between(steps, low, high, color=colours[g], alpha=0.18, lw=0)
             ax.plot(steps, mean, color=colours[g], lw=2.2, gid=f"mean:{labels[g]}")
         ax.set_title(metric)
+        if metric in symlog:
+            ax.set_yscale("symlog", linthresh=1.0)
         ax.set_xlabel("env steps")
         ax.xaxis.set_major_formatter(FuncFormatter(_steps_label))
         ax.grid(alpha=0.3)
@@ -319,6 +326,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seed", type=int, default=0, help="bootstrap RNG seed")
     ap.add_argument("--include-partial", action="store_true", help="also plot runs not COMPLETED")
     ap.add_argument("--title", default=None, help="figure title (default: the envs' names)")
+    ap.add_argument("--symlog", nargs="+", default=[], metavar="METRIC",
+                    help="metrics (of --metric) drawn on a symmetric-log y axis, linear within ±1")
     args = ap.parse_args(argv)
     try:
         if args.reps < 1:
@@ -333,7 +342,7 @@ def main(argv: list[str] | None = None) -> int:
             raise PlotError("--group-by: expected at least one key")
         runs = load_runs(args.paths, args.include_partial)
         fig = build_figure(runs, group_by, metrics, args.band, args.aggregate, args.last_n, args.reps, args.seed,
-                           args.title)
+                           args.title, _split(args.symlog))
         if args.aggregate:
             _print_aggregate(runs, group_by, metrics, args.last_n, args.reps, args.seed)
         png, pdf = save_figure(fig, args.out)
