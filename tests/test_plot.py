@@ -75,15 +75,6 @@ def test_lines_are_the_runs_and_their_mean(tmp_path, capsys):
     ind = np.array(vals["individual"])
     assert band.min() == pytest.approx((ind.mean(0) - ind.std(0)).min())
     assert band.max() == pytest.approx((ind.mean(0) + ind.std(0)).max())
-
-
-def test_symlog_sets_only_the_named_metrics_axis(tmp_path):
-    _jad3_fixture(tmp_path)
-    runs = plot.load_runs([str(tmp_path)])
-    fig = plot.build_figure(runs, ["actor_update"], ["test_return_mean", "test_ep_length_mean"],
-                            symlog=["test_ep_length_mean"])
-    assert [ax.get_yscale() for ax in fig.axes[:2]] == ["linear", "symlog"]
-    assert fig.axes[1].yaxis.get_transform().linthresh == 1.0
     assert "±1 std" in fig.legends[0].get_title().get_text()
 
     out = tmp_path / "figs" / "fig.png"
@@ -93,6 +84,15 @@ def test_symlog_sets_only_the_named_metrics_axis(tmp_path):
     png, pdf = out.read_bytes(), (tmp_path / "figs" / "fig.pdf").read_bytes()
     assert png.startswith(b"\x89PNG") and len(png) > 10_000
     assert pdf.startswith(b"%PDF") and len(pdf) > 5_000
+
+
+def test_symlog_sets_only_the_named_metrics_axis(tmp_path):
+    _jad3_fixture(tmp_path)
+    runs = plot.load_runs([str(tmp_path)])
+    fig = plot.build_figure(runs, ["actor_update"], ["test_return_mean", "test_ep_length_mean"],
+                            symlog=["test_ep_length_mean"])
+    assert [ax.get_yscale() for ax in fig.axes[:2]] == ["linear", "symlog"]
+    assert fig.axes[1].yaxis.get_transform().linthresh == 1.0
 
 
 def test_mean_of_runs_of_different_lengths_is_over_the_steps_all_of_them_reach(tmp_path):

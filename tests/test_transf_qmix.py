@@ -243,6 +243,7 @@ def test_learner_td_lambda_zero_is_the_one_step_target(monkeypatch, alg):
 # threshold (69.5: halfway from the random policy's 42.0 to 97). With two updates per episode
 # (`updates_per_round: 2`) seeds 1–6 give 96.6, 92.4, 92.2, 96.3, 66.5, 97.2: five of six, so a
 # change at rounding level no longer decides the outcome. The test runs seed 1.
+
 N_PISTONS = 5
 TEST_SEEDS = range(1_000_000, 1_000_025)
 LEARN = {
